@@ -1,0 +1,45 @@
+"""ament_python package passive_swimmer_ros.
+
+Console scripts are installed to <prefix>/bin by pip and to <prefix>/lib/passive_swimmer_ros
+by colcon (setup.cfg).  pip ignores setup.cfg's install_scripts, so the small wrappers in
+lib_wrappers/ are also installed to lib/passive_swimmer_ros as data files: `ros2 run` finds
+them in both kinds of install.
+"""
+import os
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = 'passive_swimmer_ros'
+
+# executable name -> module:function (each node's default name is its executable's name)
+EXECUTABLES = {
+    'gait_optimizer': 'passive_swimmer_ros.nodes.gait_optimizer:main',
+    'swimmer_simulator': 'passive_swimmer_ros.nodes.swimmer_simulator:main',
+    'bag_recorder': 'passive_swimmer_ros.nodes.bag_recorder:main',
+    'bag_player': 'passive_swimmer_ros.nodes.bag_player:main',
+    'passive_swimmer_bringup': 'passive_swimmer_ros.nodes.bringup:main',
+}
+
+setup(
+    name=PACKAGE,
+    version='0.1.0',
+    packages=find_packages(exclude=['test', 'test.*', 'bench']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
+        ('share/' + PACKAGE, ['package.xml']),
+        ('share/' + PACKAGE + '/launch', glob('launch/*.launch.py')),
+        ('share/' + PACKAGE + '/config', glob('config/*.yaml')),
+        ('lib/' + PACKAGE, sorted(os.path.join('lib_wrappers', n) for n in EXECUTABLES)),
+    ],
+    install_requires=['setuptools', 'numpy', 'scipy', 'matplotlib', 'mcap', 'PyYAML'],
+    zip_safe=True,
+    maintainer='passive_swimmer_ros developers',
+    maintainer_email='dev@passive-swimmer.invalid',
+    description='Optimal gaits for viscous three-link swimmers with a passive elastic joint.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [f'{name} = {target}' for name, target in EXECUTABLES.items()]
+        + ['passive-swimmer = passive_swimmer_ros.cli:main'],
+    },
+)
