@@ -1,0 +1,202 @@
+"""Body frames: where the swimmer's position is attached.
+
+A frame is a shape-dependent offset beta(r) in SE(2) from the middle-link frame:
+g_frame = g_middle * beta(r).  Then (ξ = -A r_dot in each frame)
+
+    A_frame = Ad_{beta^-1} A_middle - J_beta,   J_beta = [R(-beta_theta) d(beta_x, beta_y)/dr ; d beta_theta/dr]
+
+and the constraint curvature transforms covariantly, D(-A_frame)(r) = Ad_{beta(r)^-1} D(-A_middle)(r).
+
+* ``middle``: beta = 0.
+* ``com-mean``: length-weighted centroid of the link centres and length-weighted mean link
+  rotation, measured from the reference (r = 0) configuration (so for the T-link the constant
+  pi/2 of the crossbar does not rotate the frame; for Purcell this is exactly the mean angle).
+* ``min-perturbation``: Hatton's minimum-perturbation coordinates.  On a grid over
+  [-extent, extent]^2, beta_theta minimises the integral of |A_theta - grad beta_theta|^2
+  (a Neumann Poisson problem solved as sparse least squares on grid edges, A evaluated
+  exactly at edge midpoints); then with the rotation applied, beta_x, beta_y minimise the
+  same for the rotated translational rows.  beta(0) = 0.  beta is interpolated with bicubic
+  splines; shapes outside the grid raise ValueError.
+"""
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+
+FRAMES = ('middle', 'com-mean', 'min-perturbation')
+DEFAULT_FRAME = 'com-mean'
+MIN_PERTURBATION_EXTENT = 2.6
+MIN_PERTURBATION_POINTS = 53
+
+
+def adjoint_inverse(beta):
+    """Ad_{beta^-1} as (..., 3, 3) matrices acting on (v_x, v_y, omega)."""
+    beta = np.asarray(beta, float)
+    x, y, th = beta[..., 0], beta[..., 1], beta[..., 2]
+    c, s = np.cos(th), np.sin(th)
+    # beta^-1 = (p', -th) with p' = -R(-th) p
+    px = -(c * x + s * y)
+    py = s * x - c * y
+    Ad = np.zeros(beta.shape[:-1] + (3, 3))
+    Ad[..., 0, 0] = c
+    Ad[..., 0, 1] = s
+    Ad[..., 1, 0] = -s
+    Ad[..., 1, 1] = c
+    Ad[..., 0, 2] = py
+    Ad[..., 1, 2] = -px
+    Ad[..., 2, 2] = 1.0
+    return Ad
+
+
+def transform_connection(A, beta, dbeta):
+    """A_frame = Ad_{beta^-1} A - J_beta.  A (..., 3, 2), beta (..., 3), dbeta (..., 3, 2)."""
+    th = np.asarray(beta)[..., 2]
+    c, s = np.cos(th), np.sin(th)
+    J = np.empty_like(dbeta)
+    J[..., 0, :] = c[..., None] * dbeta[..., 0, :] + s[..., None] * dbeta[..., 1, :]
+    J[..., 1, :] = -s[..., None] * dbeta[..., 0, :] + c[..., None] * dbeta[..., 1, :]
+    J[..., 2, :] = dbeta[..., 2, :]
+    return adjoint_inverse(beta) @ A - J
+
+
+class BodyFrame:
+    """Base: the middle-link frame (beta = 0)."""
+
+    name = 'middle'
+
+    def __init__(self, swimmer):
+        self.swimmer = swimmer
+
+    def offset(self, r):
+        """beta(r) (..., 3) and d beta / dr (..., 3, 2)."""
+        r = np.asarray(r, float)
+        return np.zeros(r.shape[:-1] + (3,)), np.zeros(r.shape[:-1] + (3, 2))
+
+    def connection(self, r, A_middle=None):
+        r = np.asarray(r, float)
+        if A_middle is None:
+            A_middle = self.swimmer.connection(r)
+        beta, dbeta = self.offset(r)
+        return transform_connection(A_middle, beta, dbeta)
+
+
+class ComMeanFrame(BodyFrame):
+    name = 'com-mean'
+
+    def offset(self, r):
+        from .swimmer import _link_kinematics
+        sw = self.swimmer
+        r = np.asarray(r, float)
+        q, dq, _ = _link_kinematics(sw.kind, sw.link_lengths, r)
+        q0, _, _ = _link_kinematics(sw.kind, sw.link_lengths, np.zeros(2))
+        w = np.asarray(sw.link_lengths) / sw.total_length
+        beta = np.einsum('l,...lc->...c', w, q)
+        beta[..., 2] -= w @ q0[:, 2]
+        dbeta = np.einsum('l,...lcm->...cm', w, dq)
+        return beta, dbeta
+
+
+class MinPerturbationFrame(BodyFrame):
+    name = 'min-perturbation'
+
+    def __init__(self, swimmer, extent=MIN_PERTURBATION_EXTENT, points=MIN_PERTURBATION_POINTS):
+        super().__init__(swimmer)
+        self.extent = float(extent)
+        self.points = int(points)
+        self.grid, self._splines = _min_perturbation_splines(swimmer, self.extent, self.points)
+
+    def offset(self, r):
+        r = np.asarray(r, float)
+        if np.any(np.abs(r) > self.extent + 1e-9):
+            raise ValueError(f'min-perturbation frame is defined on |alpha| <= {self.extent} rad '
+                             f'(shape {np.abs(r).max():.3f} rad is outside)')
+        a1 = r[..., 0].ravel()
+        a2 = r[..., 1].ravel()
+        beta = np.empty(r.shape[:-1] + (3,))
+        dbeta = np.empty(r.shape[:-1] + (3, 2))
+        for c, spl in enumerate(self._splines):
+            beta[..., c] = spl.ev(a1, a2).reshape(r.shape[:-1])
+            dbeta[..., c, 0] = spl.ev(a1, a2, dx=1).reshape(r.shape[:-1])
+            dbeta[..., c, 1] = spl.ev(a1, a2, dy=1).reshape(r.shape[:-1])
+        return beta, dbeta
+
+
+def _least_squares_potential(ax_edges, ay_edges, h, n):
+    """Nodal phi on an n x n grid minimising sum over edges of (dphi/h - a_edge)^2, phi(centre)=0."""
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+    idx = np.arange(n * n).reshape(n, n)  # idx[i, j]: i along alpha1, j along alpha2
+    rows = []
+    # edges along alpha1: (i, j) -> (i+1, j)
+    e1a, e1b = idx[:-1, :].ravel(), idx[1:, :].ravel()
+    e2a, e2b = idx[:, :-1].ravel(), idx[:, 1:].ravel()
+    m1, m2 = e1a.size, e2a.size
+    r_idx = np.concatenate([np.arange(m1), np.arange(m1), m1 + np.arange(m2), m1 + np.arange(m2)])
+    c_idx = np.concatenate([e1b, e1a, e2b, e2a])
+    vals = np.concatenate([np.ones(m1), -np.ones(m1), np.ones(m2), -np.ones(m2)]) / h
+    G = sp.csr_matrix((vals, (r_idx, c_idx)), shape=(m1 + m2, n * n))
+    centre = idx[n // 2, n // 2]
+    keep = np.setdiff1d(np.arange(n * n), [centre])
+    Gk = G[:, keep]
+    L = (Gk.T @ Gk).tocsc()
+    out = []
+    del rows
+    solve = spla.factorized(L)
+    for ax, ay in zip(ax_edges, ay_edges):
+        b = Gk.T @ np.concatenate([ax.ravel(), ay.ravel()])
+        phi = np.zeros(n * n)
+        phi[keep] = solve(b)
+        out.append(phi.reshape(n, n))
+    return out
+
+
+@lru_cache(maxsize=16)
+def _min_perturbation_splines(swimmer, extent, points):
+    from scipy.interpolate import RectBivariateSpline
+    n = points
+    if n % 2 == 0:
+        raise ValueError('min-perturbation grid needs an odd number of points (centre node at r=0)')
+    g = np.linspace(-extent, extent, n)
+    h = g[1] - g[0]
+    mid = 0.5 * (g[:-1] + g[1:])
+    # edge midpoints: along alpha1 (mid, g), along alpha2 (g, mid)
+    r1 = np.stack(np.meshgrid(mid, g, indexing='ij'), axis=-1)
+    r2 = np.stack(np.meshgrid(g, mid, indexing='ij'), axis=-1)
+    A1 = swimmer.connection(r1)  # (n-1, n, 3, 2), column 0 = d/d alpha1
+    A2 = swimmer.connection(r2)
+    # 1) rotation: grad beta_theta ~ A_theta
+    (bth,) = _least_squares_potential([A1[..., 2, 0]], [A2[..., 2, 1]], h, n)
+    spl_th = RectBivariateSpline(g, g, bth, kx=3, ky=3)
+    # 2) translation of the rotated connection: A' rows xy = R(-beta_theta) A_xy
+    def rotated(rr, A, col):
+        th = spl_th.ev(rr[..., 0].ravel(), rr[..., 1].ravel()).reshape(rr.shape[:-1])
+        c, s = np.cos(th), np.sin(th)
+        ax, ay = A[..., 0, col], A[..., 1, col]
+        return c * ax + s * ay, -s * ax + c * ay
+    x1, y1 = rotated(r1, A1, 0)
+    x2, y2 = rotated(r2, A2, 1)
+    bx_r, by_r = _least_squares_potential([x1, y1], [x2, y2], h, n)
+    # beta = Rot(beta_theta) * Trans(bx_r, by_r): translation expressed in the middle frame
+    c, s = np.cos(bth), np.sin(bth)
+    bx = c * bx_r - s * by_r
+    by = s * bx_r + c * by_r
+    splines = tuple(RectBivariateSpline(g, g, b, kx=3, ky=3) for b in (bx, by, bth))
+    return g, splines
+
+
+_FRAME_CLASSES = {'middle': BodyFrame, 'com-mean': ComMeanFrame, 'min-perturbation': MinPerturbationFrame}
+
+
+def check_frame(name: str) -> str:
+    key = str(name).strip().lower().replace('_', '-')
+    key = {'com': 'com-mean', 'commean': 'com-mean', 'body-averaged': 'com-mean',
+           'minperturbation': 'min-perturbation', 'min-pert': 'min-perturbation',
+           'link': 'middle'}.get(key, key)
+    if key not in _FRAME_CLASSES:
+        raise ValueError(f"frame must be one of {', '.join(FRAMES)} (got {name!r})")
+    return key
+
+
+def make_frame(swimmer, name: str = DEFAULT_FRAME) -> BodyFrame:
+    return _FRAME_CLASSES[check_frame(name)](swimmer)

@@ -1,0 +1,171 @@
+"""The passive elastic joint.
+
+Exact dynamics (SPEC 1): tau2 = -k alpha2 = M21 alpha1_dot + M22 alpha2_dot, i.e.
+alpha2_dot = -(k alpha2 + M21(r) alpha1_dot) / M22(r).  In phase tau = t/T:
+
+    M22(r) alpha2' + kappa alpha2 + M21(r) alpha1' = 0,     kappa = k T
+
+so the gait depends on k and T only through k T (doubling k halves the period of the same gait).
+
+* ``limit_cycle``: the exact periodic response to a periodic drive, found directly by
+  harmonic balance: spectral collocation on n equally spaced phases, Newton's method with the
+  exact Jacobian, started from the linear prediction.  Batched over any leading axes.  Its
+  implicit-function derivative with respect to the drive and to kappa is available for
+  exact optimizer gradients.
+* Linearised model (M frozen at r = 0): H(s) = s / (C_eq s + K_eq), K_eq = -k / M21(0),
+  C_eq = -M22(0) / M21(0); per harmonic alpha2 = H(i w_k) alpha1 (steady state).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import fourier
+
+
+class LimitCycleError(RuntimeError):
+    """Harmonic balance did not converge."""
+
+
+@dataclass(frozen=True)
+class TransferFunction:
+    """First-order model of the passive joint, H(s) = s / (C_eq s + K_eq)."""
+
+    K_eq: float
+    C_eq: float
+
+    @classmethod
+    def of(cls, swimmer) -> 'TransferFunction':
+        M0 = swimmer.metric(np.zeros(2))
+        return cls(K_eq=-swimmer.stiffness / M0[1, 0], C_eq=-M0[1, 1] / M0[1, 0])
+
+    @property
+    def corner_frequency(self) -> float:
+        """|K_eq / C_eq| (rad/s) = k / M22(0): the gain is 3 dB below its high-frequency limit."""
+        return abs(self.K_eq / self.C_eq)
+
+    def __call__(self, s):
+        s = np.asarray(s, dtype=complex)
+        return s / (self.C_eq * s + self.K_eq)
+
+    def bode(self, omega):
+        """(magnitude [dB], phase [deg], complex H) at angular frequencies omega [rad/s]."""
+        H = self(1j * np.asarray(omega, float))
+        return 20 * np.log10(np.abs(H)), np.degrees(np.angle(H)), H
+
+    def sine_response(self, omega):
+        """A1, A2, A3 of the paper for alpha1 = sin(w t): alpha2 -> A2 cos + A3 sin (+ A1 transient)."""
+        C, K = self.C_eq, self.K_eq
+        mat = np.array([[1, C, 0], [0, K, C], [omega ** 2, 0, K]], float)
+        return np.linalg.solve(mat, np.array([0.0, omega, 0.0]))
+
+    def steady_state(self, alpha1_coefficients, period):
+        """Linear steady-state alpha2 Fourier coefficients for the drive alpha1 (c0,c1,s1,...)."""
+        c = fourier.validate_coefficients(alpha1_coefficients, 'alpha1')
+        k = np.arange(1, fourier.order_of(c) + 1)
+        H = self(2j * np.pi * k / float(period))
+        return fourier.from_complex(0.0, H * fourier.to_complex(c))
+
+
+def linear_response_samples(swimmer, alpha1, kappa):
+    """Linear steady-state alpha2 at the sample phases of a sampled drive (last axis)."""
+    tf = TransferFunction.of(swimmer)
+    n = alpha1.shape[-1]
+    X = np.fft.rfft(alpha1, axis=-1)
+    k = np.fft.rfftfreq(n, 1.0 / n)
+    # in phase units: H = (2 pi i k) / (C_eq 2 pi i k + K_eq T), with K_eq T = -kappa / M21(0)
+    M0 = swimmer.metric(np.zeros(2))
+    kT = -np.asarray(kappa, float)[..., None] / M0[1, 0]
+    s = 2j * np.pi * k
+    H = s / (tf.C_eq * s + kT)
+    return np.fft.irfft(H * X, n=n, axis=-1)
+
+
+@dataclass
+class LimitCycle:
+    """Exact periodic passive response on n phases tau_j = j/n."""
+
+    alpha1: np.ndarray
+    alpha1_prime: np.ndarray
+    alpha2: np.ndarray
+    alpha2_prime: np.ndarray
+    kappa: np.ndarray
+    iterations: int
+    residual: float
+    jacobian: np.ndarray | None = None    # dR/d alpha2 at the solution (..., n, n)
+    geometry: object | None = None         # LocalGeometry with derivatives at the solution
+
+
+def limit_cycle(swimmer, alpha1, alpha1_prime, kappa, alpha2_guess=None, tol=1e-12,
+                max_iterations=40, keep_jacobian=False) -> LimitCycle:
+    """Exact steady-state passive response by harmonic-balance Newton iteration.
+
+    alpha1, alpha1_prime: (..., n) drive and its phase derivative at tau_j = j / n.
+    kappa: k T (broadcasts with the leading axes).  Raises LimitCycleError if it fails.
+    """
+    alpha1 = np.asarray(alpha1, float)
+    alpha1_prime = np.asarray(alpha1_prime, float)
+    n = alpha1.shape[-1]
+    kappa = np.broadcast_to(np.asarray(kappa, float), alpha1.shape[:-1])
+    D = fourier.diff_matrix(n)
+    a2 = linear_response_samples(swimmer, alpha1, kappa) if alpha2_guess is None else np.array(alpha2_guess, float)
+    eye = np.eye(n)
+    res = np.inf
+    for it in range(1, max_iterations + 1):
+        geo = swimmer.local(np.stack([alpha1, a2], axis=-1), derivatives=True)
+        M21, M22 = geo.M[..., 1, 0], geo.M[..., 1, 1]
+        dM21, dM22 = geo.dM[..., 1, 1, 0], geo.dM[..., 1, 1, 1]   # d/d alpha2
+        a2p = a2 @ D.T
+        R = M22 * a2p + kappa[..., None] * a2 + M21 * alpha1_prime
+        res = float(np.max(np.abs(R))) if R.size else 0.0
+        J = M22[..., :, None] * D + (dM22 * a2p + kappa[..., None] + dM21 * alpha1_prime)[..., :, None] * eye
+        step = np.linalg.solve(J, -R[..., None])[..., 0]
+        a2 = a2 + step
+        if not np.all(np.isfinite(a2)):
+            raise LimitCycleError('passive joint limit cycle: Newton iteration diverged')
+        if np.max(np.abs(step)) < tol * max(1.0, float(np.max(np.abs(a2)))):
+            break
+    else:
+        raise LimitCycleError(f'passive joint limit cycle: no convergence in {max_iterations} Newton '
+                              f'iterations (residual {res:.2e})')
+    geo = swimmer.local(np.stack([alpha1, a2], axis=-1), derivatives=True)
+    a2p = a2 @ D.T
+    J = None
+    if keep_jacobian:
+        M22 = geo.M[..., 1, 1]
+        dM21, dM22 = geo.dM[..., 1, 1, 0], geo.dM[..., 1, 1, 1]
+        J = M22[..., :, None] * D + (dM22 * a2p + kappa[..., None] + dM21 * alpha1_prime)[..., :, None] * eye
+    R = geo.M[..., 1, 1] * a2p + kappa[..., None] * a2 + geo.M[..., 1, 0] * alpha1_prime
+    return LimitCycle(alpha1=alpha1, alpha1_prime=alpha1_prime, alpha2=a2, alpha2_prime=a2p,
+                      kappa=kappa, iterations=it, residual=float(np.max(np.abs(R))),
+                      jacobian=J, geometry=geo)
+
+
+def limit_cycle_from_coefficients(swimmer, alpha1_coefficients, period, waypoints=128) -> LimitCycle:
+    c = fourier.validate_coefficients(alpha1_coefficients, 'alpha1')
+    a1, a1p = fourier.sample(c, waypoints)
+    return limit_cycle(swimmer, a1, a1p, swimmer.stiffness * float(period))
+
+
+def simulate_transient(swimmer, alpha1_coefficients, period, cycles=10, alpha2_0=0.0, rtol=1e-10,
+                       atol=1e-12, points_per_cycle=200):
+    """Integrate the exact passive ODE from alpha2(0) = alpha2_0 (error-controlled DOP853).
+
+    Returns (t, alpha1(t), alpha2(t)).  Used to validate the direct limit-cycle solution and
+    for the transient-vs-limit-cycle figures.
+    """
+    from scipy.integrate import solve_ivp
+    c = fourier.validate_coefficients(alpha1_coefficients, 'alpha1')
+    T = float(period)
+
+    def rhs(t, y):
+        a1, a1p = fourier.evaluate_at(c, t / T)
+        return [float(swimmer.passive_alpha2_rate(a1, a1p / T, y[0]))]
+
+    t_eval = np.linspace(0, cycles * T, cycles * points_per_cycle + 1)
+    sol = solve_ivp(rhs, (0, cycles * T), [alpha2_0], method='DOP853', rtol=rtol, atol=atol, t_eval=t_eval)
+    if not sol.success:
+        raise LimitCycleError(f'transient integration failed: {sol.message}')
+    a1, _ = fourier.evaluate_at(c, sol.t / T)
+    return sol.t, a1, sol.y[0]
