@@ -1,0 +1,302 @@
+"""gait_optimizer node: serves the passive-swimmer gait optimizer over ROS 2.
+
+Services (std_srvs/srv/Trigger), run with the node's current parameters:
+  ~/optimize_speed, ~/optimize_efficiency, ~/optimize_fully_actuated
+The optimization runs in a worker thread; the node keeps answering parameter requests and other
+service calls meanwhile.  A call that arrives while an optimization runs is NOT queued: it gets
+success=false and a message starting with 'busy:' at once.
+
+Results, latched (RELIABLE, TRANSIENT_LOCAL, depth 1), replaced after each successful run:
+  ~/optimal_gait          trajectory_msgs/JointTrajectory: one period, joints [alpha1, alpha2],
+                          waypoints + 1 points at t_k = k T / waypoints (the last, t = T, repeats
+                          the first), positions, velocities, time_from_start
+  ~/fourier_coefficients  std_msgs/Float64MultiArray, a 2 x (2n+2) matrix: row = joint
+                          (alpha1, alpha2), columns = period, c0, c1, s1, ..., cn, sn
+  ~/summary               diagnostic_msgs/DiagnosticStatus: level OK / ERROR, message, and a
+                          key/value for every reported figure (also published after a failure)
+Progress: ~/progress std_msgs/String, one JSON object per optimizer iteration:
+  {"objective", "iteration", "value", "message", "elapsed"}.
+"""
+from __future__ import annotations
+
+import json
+import math
+import sys
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
+
+from builtin_interfaces.msg import Duration
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.node import Node
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from passive_swimmer_ros.nodes.common import (LATCHED_QOS, MODEL_PARAMS, STREAM_QOS, ParameterSet,
+                                              ParamSpec, format_parameters, model_error, model_from,
+                                              run_node)
+
+NODE_NAME = 'gait_optimizer'
+
+OPTIMIZER_PARAMS = MODEL_PARAMS + (
+    ParamSpec('fourier_order', 4, 'Number of harmonics n of the drive alpha1(t) = a0 + sum_i '
+              'a_i cos(2 pi i t/T) + b_i sin(2 pi i t/T).', 'int', lo=1, hi=8),
+    ParamSpec('joint_limit', 2.0, 'Bound on |alpha1| and |alpha2| along the whole cycle (rad).',
+              'double', lo=0.0, hi=math.pi, lo_open=True),
+    ParamSpec('frame', 'com-mean', 'Body frame in which displacement and speed are measured and '
+              'optimized.', 'string', choices=('middle', 'com-mean', 'min-perturbation')),
+    ParamSpec('waypoints', 100, 'Samples per period of the published ~/optimal_gait.', 'int',
+              lo=16, hi=1024),
+    ParamSpec('max_iterations', 200, 'Iteration limit of the optimizer.', 'int', lo=1, hi=100000),
+)
+
+OBJECTIVES = {'optimize_speed': 'speed', 'optimize_efficiency': 'efficiency',
+              'optimize_fully_actuated': 'fully-actuated'}
+
+USAGE = f"""usage: gait_optimizer [--ros-args -p NAME:=VALUE ... --params-file FILE -r OLD:=NEW]
+
+ROS 2 node '{NODE_NAME}': optimal gaits of a three-link swimmer with a passive elastic joint.
+Services (std_srvs/srv/Trigger): ~/optimize_speed, ~/optimize_efficiency, ~/optimize_fully_actuated
+  (a call during a running optimization answers success=false 'busy: ...' at once).
+Latched results: ~/optimal_gait (trajectory_msgs/JointTrajectory), ~/fourier_coefficients
+  (std_msgs/Float64MultiArray), ~/summary (diagnostic_msgs/DiagnosticStatus).
+Progress: ~/progress (std_msgs/String, JSON per iteration).
+Parameters:
+{format_parameters(OPTIMIZER_PARAMS)}"""
+
+
+def _duration(t: float) -> Duration:
+    ns = int(round(t * 1e9))
+    return Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def _flatten(d: dict, prefix: str = '') -> dict:
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            for kk, vv in _flatten(v).items():
+                key = kk if (kk not in d and kk not in out) else f'{k}.{kk}'
+                out[prefix + key] = vv
+        else:
+            out[prefix + k] = v
+    return out
+
+
+def _kv_value(v) -> str:
+    if isinstance(v, float):
+        return repr(v)
+    if isinstance(v, str):
+        return v
+    try:
+        return json.dumps(v, default=lambda o: o.tolist() if hasattr(o, 'tolist') else str(o))
+    except (TypeError, ValueError):
+        return str(v)
+
+
+def trajectory_message(joint_names, t, r, r_dot, period, stamp) -> JointTrajectory:
+    """One period as a JointTrajectory; the endpoint t = T (= first point) is always included."""
+    import numpy as np
+    t = np.asarray(t, float)
+    r = np.asarray(r, float)
+    r_dot = np.asarray(r_dot, float)
+    if t[-1] < period * (1 - 1e-9):
+        t = np.append(t, period)
+        r = np.vstack([r, r[:1]])
+        r_dot = np.vstack([r_dot, r_dot[:1]])
+    msg = JointTrajectory()
+    msg.header.stamp = stamp
+    msg.joint_names = list(joint_names)
+    for tk, rk, vk in zip(t, r, r_dot):
+        msg.points.append(JointTrajectoryPoint(positions=[float(x) for x in rk],
+                                               velocities=[float(x) for x in vk],
+                                               time_from_start=_duration(float(tk))))
+    return msg
+
+
+def coefficients_message(alpha1, alpha2, period, joint_names) -> Float64MultiArray:
+    a1 = [float(x) for x in alpha1]
+    a2 = [float(x) for x in alpha2]
+    n = max(len(a1), len(a2))
+    a1 += [0.0] * (n - len(a1))
+    a2 += [0.0] * (n - len(a2))
+    order = (n - 1) // 2
+    labels = ['period', 'c0'] + [f'{p}{i}' for i in range(1, order + 1) for p in ('c', 's')]
+    msg = Float64MultiArray()
+    msg.layout.dim = [
+        MultiArrayDimension(label='joint:' + ','.join(joint_names), size=2, stride=2 * (n + 1)),
+        MultiArrayDimension(label=','.join(labels), size=n + 1, stride=n + 1),
+    ]
+    msg.layout.data_offset = 0
+    msg.data = [float(period)] + a1 + [float(period)] + a2
+    return msg
+
+
+class GaitOptimizerNode(Node):
+    def __init__(self, node_name: str = NODE_NAME, **kwargs):
+        super().__init__(node_name, **kwargs)
+        self.params = ParameterSet(self, OPTIMIZER_PARAMS, cross_check=model_error)
+        self._services_group = ReentrantCallbackGroup()
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._busy: dict = {}
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix='optimizer')
+        self.pub_gait = self.create_publisher(JointTrajectory, '~/optimal_gait', LATCHED_QOS)
+        self.pub_coeffs = self.create_publisher(Float64MultiArray, '~/fourier_coefficients', LATCHED_QOS)
+        self.pub_summary = self.create_publisher(DiagnosticStatus, '~/summary', LATCHED_QOS)
+        self.pub_progress = self.create_publisher(String, '~/progress', STREAM_QOS)
+        self._services = []
+        for srv, objective in OBJECTIVES.items():
+            self._services.append(self.create_service(
+                Trigger, '~/' + srv, self._make_callback(objective),
+                callback_group=self._services_group))
+        self.get_logger().info(
+            f'ready: services {", ".join("~/" + s for s in OBJECTIVES)}; swimmer '
+            f'{self.params.values["swimmer"]}, stiffness {self.params.values["stiffness"]:g}')
+
+    # ---------------------------------------------------------------- services
+    def _make_callback(self, objective: str):
+        def callback(request, response):
+            return self._serve(objective, response)
+        return callback
+
+    def _serve(self, objective: str, response):
+        if not self._lock.acquire(blocking=False):
+            b = dict(self._busy)
+            elapsed = time.monotonic() - b.get('start', time.monotonic())
+            response.success = False
+            response.message = (f"busy: a {b.get('objective', '?')} optimization has been running for "
+                                f"{elapsed:.1f} s (iteration {b.get('iteration', 0)}); this request was "
+                                f"not queued - call again when it has finished (~/summary updates)")
+            self.get_logger().warning(f'{objective} request refused: optimizer busy')
+            return response
+        try:
+            self._busy = {'objective': objective, 'start': time.monotonic(), 'iteration': 0}
+            params = self.params.snapshot()
+            try:
+                sw = model_from(params)
+            except ValueError as exc:
+                response.success = False
+                response.message = f'bad swimmer model: {exc}'
+                return response
+            self.get_logger().info(f'{objective} optimization started: {self._describe(params)}')
+            future = self._pool.submit(self._optimize, sw, objective, params)
+            ok, message = future.result()   # this executor thread waits; the others keep serving
+            response.success = ok
+            response.message = message
+            (self.get_logger().info if ok else self.get_logger().error)(f'{objective}: {message}')
+            return response
+        finally:
+            self._busy = {}
+            self._lock.release()
+
+    @staticmethod
+    def _describe(p: dict) -> str:
+        return (f"swimmer {p['swimmer']}, stiffness {p['stiffness']:g}, drag_ratio {p['drag_ratio']:g}, "
+                f"fourier_order {p['fourier_order']}, joint_limit {p['joint_limit']:g} rad, "
+                f"frame {p['frame']}")
+
+    def _progress(self, objective: str, start: float):
+        def progress(it, value, message=''):
+            self._busy['iteration'] = int(it)
+            payload = {'objective': objective, 'iteration': int(it), 'value': float(value),
+                       'message': str(message), 'elapsed': round(time.monotonic() - start, 4)}
+            try:
+                self.pub_progress.publish(String(data=json.dumps(payload)))
+            except Exception:  # noqa: BLE001 - context shutting down
+                pass
+        return progress
+
+    def _optimize(self, sw, objective: str, params: dict) -> tuple[bool, str]:
+        """Worker thread: run the optimizer, publish the results; never raises."""
+        start = time.monotonic()
+        try:
+            from passive_swimmer_ros.optimize import optimize_gait
+        except ImportError as exc:
+            msg = f'optimizer unavailable: {exc}'
+            self._publish_failure(objective, params, msg)
+            return False, msg
+        try:
+            res = optimize_gait(sw, objective=objective, fourier_order=params['fourier_order'],
+                                joint_limit=params['joint_limit'], frame=params['frame'],
+                                waypoints=params['waypoints'], max_iterations=params['max_iterations'],
+                                progress=self._progress(objective, start), should_stop=self._stop.is_set)
+        except ValueError as exc:
+            msg = f'refused: {exc}'
+            self._publish_failure(objective, params, msg)
+            return False, msg
+        except Exception as exc:  # noqa: BLE001 - a bug in the optimizer must not kill the node
+            self.get_logger().error(f'optimizer raised {type(exc).__name__}: {exc}')
+            msg = f'optimizer error: {type(exc).__name__}: {exc}'
+            self._publish_failure(objective, params, msg)
+            return False, msg
+        if self._stop.is_set():
+            return False, 'cancelled: node shutting down'
+        wall = time.monotonic() - start
+        summary = f'{res.message} ({res.iterations} iterations, {res.evaluations} evaluations, {wall:.2f} s)'
+        if not res.success:
+            self._publish_summary(objective, params, res, f'failed: {res.message}', ok=False)
+            return False, f'failed: {res.message}'
+        try:
+            self._publish_result(objective, params, res, summary)
+        except Exception as exc:  # noqa: BLE001
+            self.get_logger().error(f'could not publish the result: {type(exc).__name__}: {exc}')
+            return False, f'optimization succeeded but publishing failed: {exc}'
+        return True, summary
+
+    # ---------------------------------------------------------------- publishing
+    def _publish_result(self, objective, params, res, message):
+        stamp = self.get_clock().now().to_msg()
+        joint_names = list(getattr(res.evaluation.swimmer, 'joint_names', ('alpha1', 'alpha2'))) \
+            if getattr(res, 'evaluation', None) is not None else ['alpha1', 'alpha2']
+        t, r, r_dot = res.sample(params['waypoints'])
+        self.pub_gait.publish(trajectory_message(joint_names, t, r, r_dot, float(res.period), stamp))
+        self.pub_coeffs.publish(coefficients_message(res.alpha1_coefficients, res.alpha2_coefficients,
+                                                     res.period, joint_names))
+        self._publish_summary(objective, params, res, message, ok=True)
+
+    def _figures(self, res) -> dict:
+        figures = {}
+        ev = getattr(res, 'evaluation', None)
+        if ev is not None and hasattr(ev, 'to_dict'):
+            figures.update(ev.to_dict())
+        if hasattr(res, 'to_dict'):
+            figures.update(_flatten(res.to_dict()))
+        for k in ('iterations', 'evaluations', 'wall_time', 'success', 'message', 'period'):
+            if hasattr(res, k) and k not in figures:
+                figures[k] = getattr(res, k)
+        return figures
+
+    def _publish_summary(self, objective, params, res, message, ok: bool):
+        values = {'objective': objective}
+        if res is not None:
+            values.update(self._figures(res))
+        for k, v in params.items():
+            values.setdefault(k, v)
+        status = DiagnosticStatus()
+        status.level = DiagnosticStatus.OK if ok else DiagnosticStatus.ERROR
+        status.name = self.get_fully_qualified_name()
+        status.message = message
+        status.hardware_id = str(params.get('swimmer', ''))
+        status.values = [KeyValue(key=str(k), value=_kv_value(v)) for k, v in values.items()]
+        self.pub_summary.publish(status)
+
+    def _publish_failure(self, objective, params, message):
+        try:
+            self._publish_summary(objective, params, None, message, ok=False)
+        except Exception:  # noqa: BLE001
+            pass
+
+    # ---------------------------------------------------------------- shutdown
+    def close(self):
+        self._stop.set()
+        self._pool.shutdown(wait=True, cancel_futures=True)
+
+
+def main(args=None) -> int:
+    return run_node(lambda _argv: GaitOptimizerNode(), NODE_NAME, USAGE, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

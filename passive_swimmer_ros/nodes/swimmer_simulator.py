@@ -1,0 +1,1091 @@
+"""swimmer_simulator node: a three-link swimmer with a passive elastic joint, following a gait.
+
+Subscribes ``gait`` (trajectory_msgs/JointTrajectory, RELIABLE + TRANSIENT_LOCAL, so the
+optimizer's latched ``~/optimal_gait`` reaches it whenever it starts).  The active joint alpha1
+follows the gait periodically and smoothly (trigonometric interpolation of uniformly sampled
+gaits, exact for the optimizer's Fourier gaits; a periodic cubic spline otherwise); a gait
+arriving while another runs is blended in over ``transition_time``.
+
+The state (alpha2, world pose x, y, theta of the middle link, energy through the driven joint)
+is integrated exactly: the passive joint alpha2_dot = -(k alpha2 + M21 alpha1_dot) / M22 (the
+physics' ``passive_alpha2_rate``) and the reconstruction g_dot = g xi, xi = -A(r) r_dot, with
+an error-controlled integrator:
+
+* ``collocation`` (default): Chebyshev collocation over adaptive chunks (N nodes, Newton with
+  the exact Jacobian of the passive ODE, a posteriori error from the Chebyshev tail, chunk
+  length adapted to meet ``tolerance``).  One vectorised physics call per Newton step is what
+  makes the simulator fast.
+* ``dop853``: scipy's solve_ivp DOP853 on the same right-hand side (rtol = ``tolerance``),
+  the slow reference.
+
+Publishes (relative names): joint_states (sensor_msgs/JointState, position, velocity, effort =
+[tau1 actuator torque, tau2 = -k alpha2 spring torque]), pose (geometry_msgs/PoseStamped,
+frame ``world``, the middle link), odom (nav_msgs/Odometry, body twist xi in the middle-link
+frame), markers (visualization_msgs/MarkerArray, the three links), /clock when
+``publish_clock``, and ``~/status`` (latched diagnostic_msgs/DiagnosticStatus: per-cycle
+displacement, speed, power, efficiency, the physics' prediction for the gait).
+"""
+from __future__ import annotations
+
+import json
+import math
+import sys
+import threading
+import time
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+NODE_NAME = 'swimmer_simulator'
+ACTIVE, PASSIVE = 'alpha1', 'alpha2'
+
+
+# ============================================================================================
+# Gait: validation and a smooth periodic drive
+# ============================================================================================
+
+class GaitError(ValueError):
+    """A gait message that violates the model (the reason is logged, the old gait kept)."""
+
+
+CLOSE_TOL = 1e-4     # rad: last point equal to the first -> the endpoint t = T is included
+
+
+@dataclass
+class Gait:
+    """The drive alpha1(t), periodic with ``period``; t = 0 is the first point of the message."""
+
+    period: float
+    times: np.ndarray            # one period, endpoint excluded, starting at 0
+    positions: np.ndarray        # alpha1 at times
+    kind: str                    # 'fourier' (uniform samples) | 'spline'
+    coefficients: np.ndarray     # Fourier c0,c1,s1,... (exact for 'fourier', a fit for 'spline')
+    ignored: tuple = ()          # joints of the message that the simulator does not drive
+    _spline: object = None
+
+    def __post_init__(self):
+        if self.kind == 'spline':
+            from scipy.interpolate import CubicSpline
+            t = np.append(self.times, self.period)
+            p = np.append(self.positions, self.positions[0])
+            self._spline = CubicSpline(t, p, bc_type='periodic')
+
+    def __call__(self, t):
+        """alpha1 and d alpha1/dt at times t (s since the gait's phase 0)."""
+        t = np.asarray(t, float)
+        if self.kind == 'fourier':
+            from passive_swimmer_ros.physics import fourier
+            a, da = fourier.evaluate_at(self.coefficients, np.mod(t / self.period, 1.0))
+            return a, da / self.period
+        tt = np.mod(t, self.period)
+        return self._spline(tt), self._spline(tt, 1)
+
+
+def _uniform(dt: np.ndarray) -> bool:
+    return bool(np.all(np.abs(dt - dt.mean()) <= 1e-6 * dt.mean()))
+
+
+def gait_from_samples(joint_names, times, positions) -> Gait:
+    """Validate a trajectory (joint names, time_from_start [s], positions (n, joints))."""
+    names = [str(n) for n in joint_names]
+    if not names:
+        raise GaitError('no joint names')
+    if len(set(names)) != len(names):
+        raise GaitError(f'duplicate joint names {names}')
+    unknown = [n for n in names if n not in (ACTIVE, PASSIVE)]
+    if unknown or ACTIVE not in names:
+        raise GaitError(f"joint names {names}: expected ['{ACTIVE}'] or ['{ACTIVE}', '{PASSIVE}'] "
+                        f"('{ACTIVE}' is driven; '{PASSIVE}' is passive and ignored if given)")
+    t = np.asarray(times, float)
+    if t.size < 4:
+        raise GaitError(f'a gait needs at least 4 points over one period (got {t.size})')
+    rows = [list(p) for p in positions]
+    for k, p in enumerate(rows):
+        if len(p) != len(names):
+            raise GaitError(f'point {k} has {len(p)} positions for {len(names)} joint names')
+    pos = np.asarray(rows, float)[:, names.index(ACTIVE)]
+    if not np.all(np.isfinite(pos)) or not np.all(np.isfinite(t)):
+        raise GaitError('positions and times must be finite')
+    if np.any(t < 0):
+        raise GaitError('time_from_start must be >= 0')
+    dt = np.diff(t)
+    if np.any(dt <= 0):
+        k = int(np.argmax(dt <= 0)) + 1
+        raise GaitError(f'time_from_start must increase strictly (point {k}: {t[k]:.9g} s after '
+                        f'{t[k - 1]:.9g} s)')
+    t = t - t[0]
+    jump = abs(pos[-1] - pos[0])
+    if jump <= CLOSE_TOL:
+        period = float(t[-1])
+        t, pos = t[:-1], pos[:-1]
+    else:
+        step = float(np.max(np.abs(np.diff(pos))))
+        if _uniform(dt) and jump <= 1.5 * step:
+            period = float(t[-1] + dt.mean())
+        else:
+            raise GaitError(f'not periodic: the last position {pos[-1]:.6g} rad differs from the first '
+                            f'{pos[0]:.6g} rad by {jump:.3g} rad; send one period with the endpoint '
+                            f'(t = T, same position as t = 0) or uniformly sampled without it')
+    if not (0 < period < 1e6):
+        raise GaitError(f'period {period} s out of range')
+    if t.size < 3:
+        raise GaitError('a gait needs at least 3 distinct points per period')
+    from passive_swimmer_ros.physics import fourier
+    if _uniform(np.diff(np.append(t, period))):
+        n = t.size
+        order = (n - 1) // 2
+        c = fourier.fit(pos, order)
+        amp = np.hypot(c[1::2], c[2::2])
+        keep = np.nonzero(amp > 1e-12 * max(1.0, float(np.max(np.abs(pos)))))[0]
+        order = int(keep[-1]) + 1 if keep.size else 0
+        coeffs = c[:2 * order + 1]
+        if order == 0:
+            raise GaitError('the gait does not move the active joint (constant alpha1)')
+        return Gait(period, t, pos, 'fourier', coeffs, tuple(n for n in names if n != ACTIVE))
+    g = Gait(period, t, pos, 'spline', np.zeros(1), tuple(n for n in names if n != ACTIVE))
+    resampled, _ = g(np.arange(256) / 256 * period)
+    g.coefficients = fourier.fit(resampled, 16)
+    if np.ptp(pos) == 0:
+        raise GaitError('the gait does not move the active joint (constant alpha1)')
+    return g
+
+
+def gait_from_message(msg) -> Gait:
+    times = [p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in msg.points]
+    return gait_from_samples(msg.joint_names, times, [p.positions for p in msg.points])
+
+
+def _smoothstep(u):
+    """C2 step 0 -> 1 on [0, 1] and its derivative."""
+    u = np.clip(u, 0.0, 1.0)
+    return u ** 3 * (10 - 15 * u + 6 * u * u), 30 * u * u * (1 - u) ** 2
+
+
+class Drive:
+    """alpha1(t) in simulation time: a gait started at t_start, optionally blended from an older
+    drive over [t_start, t_start + transition]."""
+
+    def __init__(self, gait: Gait, t_start: float, previous: 'Drive | None' = None, transition: float = 0.0):
+        self.gait = gait
+        self.t_start = float(t_start)
+        self.previous = previous if (previous is not None and transition > 0) else None
+        self.transition = float(transition) if self.previous is not None else 0.0
+
+    @property
+    def blend_end(self) -> float:
+        return self.t_start + self.transition
+
+    def breakpoints(self):
+        return [self.blend_end] if self.previous is not None else []
+
+    def __call__(self, t):
+        t = np.asarray(t, float)
+        a, da = self.gait(t - self.t_start)
+        if self.previous is None:
+            return a, da
+        u = (t - self.t_start) / self.transition
+        if np.all(u >= 1.0):
+            return a, da
+        a0, da0 = self.previous(t)
+        s, ds = _smoothstep(u)
+        ds = ds / self.transition
+        return a0 + s * (a - a0), da0 + s * (da - da0) + ds * (a - a0)
+
+    def simplify(self, t_now: float) -> 'Drive':
+        if self.previous is not None and t_now >= self.blend_end:
+            self.previous = None
+            self.transition = 0.0
+        return self
+
+
+# ============================================================================================
+# Integrators over chunks of time; state y = (alpha2, x, y, theta, E)
+# ============================================================================================
+
+class _Cheb:
+    """Chebyshev-Lobatto nodes on [0, 1], integration matrix, barycentric interpolation."""
+
+    def __init__(self, n: int):
+        from numpy.polynomial import chebyshev as C
+        j = np.arange(n)
+        x = -np.cos(np.pi * j / (n - 1))
+        self.n = n
+        self.s = (x + 1) / 2
+        V = C.chebvander(x, n - 1)
+        self.Vinv = np.linalg.inv(V)
+        W = np.empty((n, n))
+        for k in range(n):
+            e = np.zeros(n)
+            e[k] = 1.0
+            W[:, k] = C.chebval(x, C.chebint(e, lbnd=-1))
+        self.Q = 0.5 * W @ self.Vinv          # (Q f)_j = int_0^{s_j} p(s) ds
+        w = (-1.0) ** j
+        w[0] *= 0.5
+        w[-1] *= 0.5
+        self.w = w
+
+    def interp(self, s):
+        """(m, n) matrix: values at s (m,) from node values."""
+        s = np.atleast_1d(np.asarray(s, float))
+        d = s[:, None] - self.s[None, :]
+        hit = d == 0
+        d[hit] = 1.0
+        W = self.w / d
+        B = W / W.sum(axis=1, keepdims=True)
+        rows = hit.any(axis=1)
+        if rows.any():
+            B[rows] = hit[rows].astype(float)
+        return B
+
+    def tail(self, values):
+        """Size of the two highest Chebyshev coefficients (per column)."""
+        c = self.Vinv @ values
+        return np.abs(c[-1]) + np.abs(c[-2])
+
+
+class _Chunk:
+    __slots__ = ('t0', 'H', 't_end', 'Y', 'cheb', 'sol')
+
+    def __init__(self, t0, H, Y=None, cheb=None, sol=None):
+        self.t0, self.H, self.t_end = t0, H, t0 + H
+        self.Y, self.cheb, self.sol = Y, cheb, sol
+
+    def eval(self, t):
+        t = np.asarray(t, float)
+        if self.sol is not None:
+            return np.atleast_2d(self.sol(t).T)
+        return self.cheb.interp((t - self.t0) / self.H) @ self.Y
+
+
+def _rates(sw, a1, a1d, a2, geo):
+    """alpha2_dot (exact passive ODE), xi, tau1 from a LocalGeometry at r = (a1, a2)."""
+    M = geo.M
+    a2d = -(sw.stiffness * a2 + M[..., 1, 0] * a1d) / M[..., 1, 1]
+    r_dot = np.stack([a1d, a2d], axis=-1)
+    xi = -np.einsum('...ij,...j->...i', geo.A, r_dot)
+    tau1 = M[..., 0, 0] * a1d + M[..., 0, 1] * a2d
+    return a2d, xi, tau1
+
+
+class SwimmerSim:
+    """Exact passive-swimmer dynamics under a Drive, integrated chunk by chunk (no ROS)."""
+
+    def __init__(self, swimmer, pose=(0.0, 0.0, 0.0), alpha2=0.0, tolerance=1e-9,
+                 integrator='collocation', nodes=48):
+        if integrator not in ('collocation', 'dop853'):
+            raise ValueError(f"integrator must be collocation or dop853 (got {integrator!r})")
+        self.sw = swimmer
+        self.tol = float(tolerance)
+        self.integrator = integrator
+        self.cheb = _Cheb(int(nodes))
+        self.drive: Drive | None = None
+        self.y0 = np.array([float(alpha2), float(pose[0]), float(pose[1]), float(pose[2]), 0.0])
+        self.chunks: deque[_Chunk] = deque()
+        self.t_solved = 0.0          # chunks cover [.., t_solved]
+        self._y_end = self.y0.copy()
+        self._H = None
+        self.debug = False
+        self.stats = {'chunks': 0, 'rejected': 0, 'newton': 0, 'physics_calls': 0}
+
+    # ---------------------------------------------------------------- control
+    def start(self, drive: Drive, t: float):
+        """Run ``drive`` from time t (the state at t stays continuous)."""
+        if self.chunks:
+            y = self.state(t)[0]
+            self._truncate(t, y)
+        else:
+            self.t_solved = float(t)
+            self._y_end = self.y0.copy()
+        self.drive = drive
+        self._H = None
+
+    def set_swimmer(self, swimmer, t: float):
+        if self.chunks:
+            self._truncate(t, self.state(t)[0])
+        self.sw = swimmer
+        self._H = None
+
+    def _truncate(self, t, y):
+        while self.chunks and self.chunks[-1].t0 >= t:
+            self.chunks.pop()
+        if self.chunks:
+            self.chunks[-1].t_end = t
+        self.t_solved = float(t)
+        self._y_end = np.array(y, float)
+
+    def forget_before(self, t):
+        while len(self.chunks) > 1 and self.chunks[0].t_end < t:
+            self.chunks.popleft()
+
+    # ---------------------------------------------------------------- evaluation
+    def state(self, t):
+        """y = (alpha2, x, y, theta, E) at times t (within the solved range), (m, 5)."""
+        t = np.atleast_1d(np.asarray(t, float))
+        self.advance(float(t.max()))
+        if not self.chunks or self.chunks[-1].t_end < t.max():
+            self._step()
+        if t.min() < self.chunks[0].t0 - 1e-12:
+            raise ValueError(f'state at t = {t.min():.6g} s is no longer stored')
+        out = np.empty((t.size, 5))
+        ends = np.array([c.t_end for c in self.chunks])
+        idx = np.searchsorted(ends, t, side='left')
+        idx = np.minimum(idx, len(self.chunks) - 1)
+        for i in np.unique(idx):
+            sel = idx == i
+            out[sel] = self.chunks[i].eval(t[sel])
+        return out
+
+    def outputs(self, t) -> dict:
+        """Everything published at times t: shape, rates, world pose, body twist, torques."""
+        t = np.atleast_1d(np.asarray(t, float))
+        y = self.state(t)
+        a1, a1d = self.drive(t)
+        a2 = y[:, 0]
+        geo = self.sw.local(np.stack([a1, a2], axis=-1))
+        self.stats['physics_calls'] += 1
+        a2d, xi, tau1 = _rates(self.sw, a1, a1d, a2, geo)
+        return dict(t=t, alpha=np.stack([a1, a2], -1), alpha_dot=np.stack([a1d, a2d], -1),
+                    tau=np.stack([tau1, -self.sw.stiffness * a2], -1), pose=y[:, 1:4], xi=xi,
+                    energy=y[:, 4])
+
+    # ---------------------------------------------------------------- integration
+    def advance(self, t_target: float):
+        if self.drive is None:
+            raise RuntimeError('no drive')
+        while self.t_solved < t_target - 1e-12:
+            self._step()
+
+    def _next_H(self):
+        T = self.drive.gait.period
+        if self._H is None:
+            self._H = min(0.25 * T, 1.0)
+        H = self._H
+        for b in self.drive.breakpoints():
+            if self.t_solved < b - 1e-12:
+                H = min(H, b - self.t_solved)
+        return H
+
+    def _step(self):
+        H = self._next_H()
+        clipped = H < 0.999 * self._H
+        for _ in range(60):
+            if self.integrator == 'dop853':
+                chunk, err = self._chunk_dop853(self.t_solved, H, self._y_end)
+            else:
+                chunk, err = self._chunk_collocation(self.t_solved, H, self._y_end)
+            if self.debug:
+                print(f'chunk t0={self.t_solved:.4f} H={H:.4f} err={err:.3g}')
+            if chunk is not None and err <= 1.0:
+                break
+            self.stats['rejected'] += 1
+            H *= 0.5 if (chunk is None or not np.isfinite(err)) else max(0.2, 0.8 * err ** (-1.0 / 12))
+            clipped = False
+        else:
+            raise RuntimeError(f'integration failed near t = {self.t_solved:.6g} s')
+        self.stats['chunks'] += 1
+        self.chunks.append(chunk)
+        self.t_solved = chunk.t_end
+        self._y_end = chunk.eval(chunk.t_end)[0]
+        grow = 1.3 if err < 1e-12 else min(1.3, max(0.5, (0.05 / err) ** (1.0 / 16)))
+        if not clipped:     # (a chunk clipped at a breakpoint says nothing about the step size)
+            self._H = min(chunk.H * grow, 2.0 * self.drive.gait.period)
+        T = self.drive.gait.period
+        while len(self.chunks) > 2 and self.chunks[0].t_end < self.t_solved - 1.5 * T - self._H:
+            self.chunks.popleft()
+
+    def _guess(self, t, y0):
+        """Initial alpha2 at the nodes: the previous cycle shifted to y0 (exact on a limit cycle)."""
+        T = self.drive.gait.period
+        if self.chunks and self.chunks[0].t0 <= t[0] - T and t[-1] - T <= self.t_solved and \
+                t[0] - T >= self.drive.t_start:
+            prev = self.state(np.append(t - T, t[0] - T))[:, 0]
+            return prev[:-1] + (y0 - prev[-1])
+        return np.full(t.size, y0)
+
+    def _chunk_collocation(self, t0, H, y0):
+        """One chunk: Newton on the collocation equations a2 = a2(t0) + H Q f(a2)."""
+        cb = self.cheb
+        sw = self.sw
+        k = sw.stiffness
+        t = t0 + H * cb.s
+        a1, a1d = self.drive(t)
+        HQ = H * cb.Q
+        a2 = self._guess(t, y0[0])
+        eye = np.eye(cb.n)
+        J = None
+        last = np.inf
+        for it in range(25):
+            need_jac = J is None
+            geo = sw.local(np.stack([a1, a2], axis=-1), derivatives=need_jac)
+            self.stats['physics_calls'] += 1
+            self.stats['newton'] += 1
+            M21, M22 = geo.M[:, 1, 0], geo.M[:, 1, 1]
+            f = -(k * a2 + M21 * a1d) / M22
+            if need_jac:
+                df = -(k + geo.dM[:, 1, 1, 0] * a1d) / M22 - f * geo.dM[:, 1, 1, 1] / M22
+                J = np.linalg.inv(eye - HQ * df[None, :])
+            G = a2 - y0[0] - HQ @ f
+            delta = -J @ G
+            size = float(np.max(np.abs(delta)))
+            if not np.isfinite(size):
+                return None, np.inf
+            if size <= 1e-13 * (1.0 + float(np.max(np.abs(a2)))):
+                break
+            if size > 0.3 * last:       # slow (simplified Newton): refresh the Jacobian next time
+                J = None if it < 20 else J
+            last = size
+            a2 = a2 + delta
+        else:
+            return None, np.inf
+        a2d, xi, tau1 = _rates(sw, a1, a1d, a2, geo)
+        th = y0[3] + HQ @ xi[:, 2]
+        c, s = np.cos(th), np.sin(th)
+        vx = c * xi[:, 0] - s * xi[:, 1]
+        vy = s * xi[:, 0] + c * xi[:, 1]
+        x = y0[1] + HQ @ vx
+        yy = y0[2] + HQ @ vy
+        p1 = a1d * tau1
+        E = y0[4] + HQ @ p1
+        Y = np.stack([a2, x, yy, th, E], axis=-1)
+        L = sw.total_length
+        tails = cb.tail(np.stack([a2, H * xi[:, 2], H * vx / L, H * vy / L], axis=-1))
+        err = float(np.max(tails)) / self.tol
+        return _Chunk(t0, H, Y=Y, cheb=cb), err
+
+    def _rhs(self, t, y):
+        a1, a1d = self.drive(t)
+        a1, a1d = float(a1), float(a1d)
+        a2d = float(self.sw.passive_alpha2_rate(a1, a1d, y[0]))
+        geo = self.sw.local(np.array([a1, y[0]]))
+        self.stats['physics_calls'] += 2
+        xi = -geo.A @ np.array([a1d, a2d])
+        tau1 = geo.M[0, 0] * a1d + geo.M[0, 1] * a2d
+        c, s = math.cos(y[3]), math.sin(y[3])
+        return [a2d, c * xi[0] - s * xi[1], s * xi[0] + c * xi[1], xi[2], a1d * tau1]
+
+    def _chunk_dop853(self, t0, H, y0):
+        from scipy.integrate import solve_ivp
+        sol = solve_ivp(self._rhs, (t0, t0 + H), y0, method='DOP853', rtol=max(self.tol, 1e-13),
+                        atol=self.tol * 1e-2, dense_output=True)
+        if not sol.success:
+            return None, np.inf
+        return _Chunk(t0, H, sol=sol.sol), 0.0
+
+
+def se2_between(g0, g1):
+    """g0^-1 g1 for (..., 3) poses (x, y, theta)."""
+    g0 = np.asarray(g0, float)
+    g1 = np.asarray(g1, float)
+    c, s = np.cos(g0[..., 2]), np.sin(g0[..., 2])
+    dx, dy = g1[..., 0] - g0[..., 0], g1[..., 1] - g0[..., 1]
+    return np.stack([c * dx + s * dy, -s * dx + c * dy, g1[..., 2] - g0[..., 2]], axis=-1)
+
+
+def se2_compose(a, b):
+    a = np.asarray(a, float)
+    b = np.asarray(b, float)
+    c, s = np.cos(a[..., 2]), np.sin(a[..., 2])
+    return np.stack([a[..., 0] + c * b[..., 0] - s * b[..., 1], a[..., 1] + s * b[..., 0] + c * b[..., 1],
+                     a[..., 2] + b[..., 2]], axis=-1)
+
+
+# ============================================================================================
+# ROS node
+# ============================================================================================
+
+from builtin_interfaces.msg import Time as TimeMsg  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue  # noqa: E402
+from geometry_msgs.msg import PoseStamped  # noqa: E402
+from nav_msgs.msg import Odometry  # noqa: E402
+from rclpy.callback_groups import ReentrantCallbackGroup  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_srvs.srv import Trigger  # noqa: E402
+from trajectory_msgs.msg import JointTrajectory  # noqa: E402
+from visualization_msgs.msg import Marker, MarkerArray  # noqa: E402
+
+from passive_swimmer_ros.nodes.common import (LATCHED_QOS, MODEL_PARAMS, STREAM_QOS,  # noqa: E402
+                                              CdrBatch, ParameterSet, ParamSpec, format_parameters,
+                                              model_error, model_from, run_node, stamp_parts)
+
+SIM_PARAMS = MODEL_PARAMS + (
+    ParamSpec('rate', 100.0, 'Output rate of joint_states, pose, odom (and /clock) in simulated '
+              'time (Hz).', 'double', lo=0.0, hi=10000.0, lo_open=True),
+    ParamSpec('real_time_factor', 1.0, 'Simulated seconds per wall-clock second; 0 = as fast as '
+              'possible.', 'double', lo=0.0, hi=1e6),
+    ParamSpec('publish_clock', False, 'Publish rosgraph_msgs/Clock on /clock (stamps then start '
+              'at 0 s).', 'bool'),
+    ParamSpec('marker_rate', 10.0, 'Rate of the markers (Hz of simulated time, a divisor of rate; '
+              '0 = no markers).', 'double', lo=0.0, hi=10000.0),
+    ParamSpec('initial_pose', [0.0, 0.0, 0.0], 'World pose x, y, theta of the middle link when '
+              'the first gait starts (or after ~/reset).', 'double_array', lo=-1e6, hi=1e6, length=3),
+    ParamSpec('initial_shape', [0.0, 0.0], 'Initial joint angles alpha1, alpha2 (rad); alpha1 is '
+              'ignored (it follows the drive from the gait\'s first point).', 'double_array',
+              lo=-math.pi, hi=math.pi, length=2),
+    ParamSpec('transition_time', 1.0, 'A new gait is blended in over this time (s, C2 smooth) '
+              'from the running one.', 'double', lo=0.0, hi=1e4),
+    ParamSpec('max_cycles', 0, 'Stop (hold, stop publishing) after this many whole cycles of the '
+              'current gait; 0 = run forever.  A new gait or ~/reset restarts.', 'int', lo=0, hi=10 ** 9),
+    ParamSpec('frame', 'com-mean', 'Body frame of the per-cycle displacement and speed in '
+              '~/status (compare with the optimizer in the same frame).', 'string',
+              choices=('middle', 'com-mean', 'min-perturbation')),
+    ParamSpec('integrator', 'collocation', 'collocation (adaptive Chebyshev collocation, fast) or '
+              'dop853 (scipy solve_ivp, slow reference).', 'string', choices=('collocation', 'dop853')),
+    ParamSpec('tolerance', 1e-9, 'Integration error tolerance (rad; position per body length).',
+              'double', lo=1e-13, hi=1e-3),
+    ParamSpec('world_frame', 'world', 'frame_id of pose, odom and markers.', 'string'),
+    ParamSpec('body_frame', 'middle_link', 'child_frame_id of odom (the middle link).', 'string'),
+)
+
+USAGE = f"""usage: swimmer_simulator [--ros-args -p NAME:=VALUE ... --params-file FILE -r gait:=TOPIC]
+
+ROS 2 node '{NODE_NAME}': simulates the passive swimmer following the gait on `gait`
+(trajectory_msgs/JointTrajectory, latched QoS; e.g. -r gait:=gait_optimizer/optimal_gait).
+Publishes joint_states, pose, odom, markers, ~/status and /clock (publish_clock).
+Service ~/reset (std_srvs/Trigger): back to the initial pose and shape, restart the gait.
+Parameters:
+{format_parameters(SIM_PARAMS)}"""
+
+LINK_COLORS = ((0.20, 0.45, 0.90), (0.55, 0.55, 0.55), (0.95, 0.55, 0.10))  # driven, middle, passive
+LINK_WIDTH = 0.02
+
+
+def _raw_publish(publisher):
+    """publisher.publish for serialized bytes without the per-call Python checks of rclpy.
+
+    rclpy's Publisher.publish(bytes) ends in the pybind11 ``publish_raw``; calling it directly
+    halves the cost per message (the simulator publishes ~300 messages per simulated second).
+    The loop thread that uses it is joined before the publishers are destroyed.  Falls back to
+    the public method if this rclpy version is laid out differently.
+    """
+    inner = getattr(publisher, '_Publisher__publisher', None)
+    fn = getattr(inner, 'publish_raw', None)
+    return fn if callable(fn) else publisher.publish
+
+
+def _yaw_quat(theta):
+    return np.sin(np.asarray(theta) / 2), np.cos(np.asarray(theta) / 2)
+
+
+def _kv(k, v) -> KeyValue:
+    if isinstance(v, float):
+        s = repr(v)
+    elif isinstance(v, (list, tuple, np.ndarray)):
+        s = json.dumps([float(x) for x in np.ravel(v)])
+    else:
+        s = str(v)
+    return KeyValue(key=k, value=s)
+
+
+class SwimmerSimulatorNode(Node):
+    def __init__(self, node_name: str = NODE_NAME, **kwargs):
+        super().__init__(node_name, **kwargs)
+        self.params = ParameterSet(self, SIM_PARAMS, cross_check=model_error, on_change=self._on_change)
+        p = self.params.values
+        self.sw = model_from(p)
+        self._lock = threading.Lock()
+        self._requests: deque = deque()
+        self._wake = threading.Event()
+        self._stop = threading.Event()
+        group = ReentrantCallbackGroup()
+        self.pub_js = self.create_publisher(JointState, 'joint_states', STREAM_QOS)
+        self.pub_pose = self.create_publisher(PoseStamped, 'pose', STREAM_QOS)
+        self.pub_odom = self.create_publisher(Odometry, 'odom', STREAM_QOS)
+        self.pub_markers = self.create_publisher(MarkerArray, 'markers', STREAM_QOS)
+        self.pub_clock = self.create_publisher(Clock, '/clock', STREAM_QOS)
+        self.pub_status = self.create_publisher(DiagnosticStatus, '~/status', LATCHED_QOS)
+        self.sub_gait = self.create_subscription(JointTrajectory, 'gait', self._on_gait, LATCHED_QOS,
+                                                 callback_group=group)
+        self.srv_reset = self.create_service(Trigger, '~/reset', self._on_reset, callback_group=group)
+        self._build_templates()
+        # simulation state (owned by the loop thread)
+        self.sim: SwimmerSim | None = None
+        self.gait: Gait | None = None
+        self.drive: Drive | None = None
+        self.prediction: dict = {}
+        self.cycle: dict = {}
+        self.state = 'waiting'
+        self.last_reason = ''
+        self.origin_ns = 0
+        self.t_last = None           # time of the last published output
+        self.k_next = 0              # next output index on the grid t_k = grid_t0 + k / rate
+        self.grid_t0 = 0.0
+        self.anchor = None           # (sim time, wall monotonic) for real-time pacing
+        self.published = 0
+        self.wall_start = None
+        self.sim_start = 0.0
+        self._warned_clock = False
+        self._thread = threading.Thread(target=self._loop_guarded, name='simulation', daemon=True)
+        self._thread.start()
+        self.get_logger().info(f"waiting for a gait on {self.sub_gait.topic_name} "
+                               f"(swimmer {p['swimmer']}, stiffness {p['stiffness']:g}, rate {p['rate']:g} Hz, "
+                               f"real_time_factor {p['real_time_factor']:g})")
+        self._publish_status()
+
+    # ------------------------------------------------------------------ templates
+    def _build_templates(self):
+        p = self.params.values
+        names = list(self.sw.joint_names)
+        js = JointState()
+        js.name = names
+        js.position = [0.0, 0.0]
+        js.velocity = [0.0, 0.0]
+        js.effort = [0.0, 0.0]
+        slots = {'sec': ('header.stamp.sec', 'i4'), 'nsec': ('header.stamp.nanosec', 'u4')}
+        for i in range(2):
+            slots[f'p{i}'] = (f'position[{i}]', 'f8')
+            slots[f'v{i}'] = (f'velocity[{i}]', 'f8')
+            slots[f'e{i}'] = (f'effort[{i}]', 'f8')
+        self.cdr_js = CdrBatch(js, slots)
+        ps = PoseStamped()
+        ps.header.frame_id = p['world_frame']
+        self.cdr_pose = CdrBatch(ps, {'sec': ('header.stamp.sec', 'i4'), 'nsec': ('header.stamp.nanosec', 'u4'),
+                                      'x': ('pose.position.x', 'f8'), 'y': ('pose.position.y', 'f8'),
+                                      'qz': ('pose.orientation.z', 'f8'), 'qw': ('pose.orientation.w', 'f8')})
+        od = Odometry()
+        od.header.frame_id = p['world_frame']
+        od.child_frame_id = p['body_frame']
+        self.cdr_odom = CdrBatch(od, {'sec': ('header.stamp.sec', 'i4'), 'nsec': ('header.stamp.nanosec', 'u4'),
+                                      'x': ('pose.pose.position.x', 'f8'), 'y': ('pose.pose.position.y', 'f8'),
+                                      'qz': ('pose.pose.orientation.z', 'f8'),
+                                      'qw': ('pose.pose.orientation.w', 'f8'),
+                                      'vx': ('twist.twist.linear.x', 'f8'), 'vy': ('twist.twist.linear.y', 'f8'),
+                                      'wz': ('twist.twist.angular.z', 'f8')})
+        self.cdr_clock = CdrBatch(Clock(), {'sec': ('clock.sec', 'i4'), 'nsec': ('clock.nanosec', 'u4')})
+        ma = MarkerArray()
+        mslots = {}
+        for i, length in enumerate(self.sw.link_lengths):
+            m = Marker()
+            m.header.frame_id = p['world_frame']
+            m.ns = 'links'
+            m.id = i
+            m.type = Marker.CUBE
+            m.action = Marker.ADD
+            m.scale.x, m.scale.y, m.scale.z = float(length), LINK_WIDTH, LINK_WIDTH
+            m.color.r, m.color.g, m.color.b = LINK_COLORS[i]
+            m.color.a = 1.0
+            ma.markers.append(m)
+            for key, path in (('sec', 'header.stamp.sec'), ('nsec', 'header.stamp.nanosec')):
+                mslots[f'{key}{i}'] = (f'markers[{i}].{path}', 'i4' if key == 'sec' else 'u4')
+            for key, path in (('x', 'pose.position.x'), ('y', 'pose.position.y'),
+                              ('qz', 'pose.orientation.z'), ('qw', 'pose.orientation.w')):
+                mslots[f'{key}{i}'] = (f'markers[{i}].{path}', 'f8')
+        self.cdr_markers = CdrBatch(ma, mslots)
+
+    # ------------------------------------------------------------------ callbacks
+    def _on_gait(self, msg: JointTrajectory):
+        try:
+            gait = gait_from_message(msg)
+        except GaitError as exc:
+            self.get_logger().error(f'gait rejected: {exc}; keeping the previous gait')
+            self._request('rejected', str(exc))
+            return
+        if self.gait is not None and gait.period == self.gait.period and \
+                np.array_equal(gait.positions, self.gait.positions):
+            self.get_logger().info('same gait received again: ignored')
+            return
+        if gait.ignored:
+            self.get_logger().info(f"gait joints {gait.ignored} ignored: the passive joint follows its "
+                                   f"own dynamics")
+        self._request('gait', gait)
+        self._request('prediction', (gait, self._predict(gait)))
+
+    def _predict(self, gait: Gait) -> dict:
+        """The physics' exact limit-cycle figures for this gait (frame of ~/status)."""
+        try:
+            from passive_swimmer_ros.physics import evaluate_gait
+            with self._lock:
+                sw, frame = self.sw, self.params.values['frame']
+            ev = evaluate_gait(sw, gait.coefficients, gait.period, frame=frame)
+            d = ev.to_dict()
+            return {'speed': d['speed'], 'average_power': d['average_power'],
+                    'efficiency': d['efficiency'], 'displacement': d['displacement'],
+                    'displacement_middle': d['displacement_middle'], 'energy': d['energy_driven_joint'],
+                    'frame': frame, 'exact': gait.kind == 'fourier'}
+        except Exception as exc:  # noqa: BLE001 - a prediction failure must not stop the simulation
+            self.get_logger().warning(f'no prediction for this gait: {exc}')
+            return {}
+
+    def _on_reset(self, request, response):
+        self._request('reset', None)
+        response.success = True
+        response.message = ('reset: back to the initial pose and shape' +
+                            ('; the gait restarts' if self.gait is not None else '; waiting for a gait'))
+        return response
+
+    def _on_change(self, changed: dict):
+        self._request('params', dict(changed))
+
+    def _request(self, kind, payload):
+        self._requests.append((kind, payload))
+        self._wake.set()
+
+    # ------------------------------------------------------------------ loop thread
+    def _loop_guarded(self):
+        try:
+            self._loop()
+        except Exception as exc:  # noqa: BLE001
+            if not self._stop.is_set():
+                import traceback
+                self.get_logger().fatal(f'simulation loop failed: {exc}\n{traceback.format_exc()}')
+                self.state = 'failed'
+                self.last_reason = f'simulation failed: {exc}'
+                self._publish_status(level=DiagnosticStatus.ERROR)
+
+    def _loop(self):
+        while not self._stop.is_set():
+            self._handle_requests()
+            if self.state != 'running':
+                self._wake.wait(0.2)
+                self._wake.clear()
+                continue
+            times, due = self._next_batch()
+            if times is None:
+                self._wake.wait(min(0.05, 1.0 / self.params.values['rate']))
+                self._wake.clear()
+                continue
+            out = self.sim.outputs(times)
+            batch = self._serialize(out)
+            if due is not None:
+                delay = due - time.monotonic()
+                if delay > 0 and self._wake.wait(delay):
+                    self._wake.clear()
+                    if self._requests or self._stop.is_set():
+                        continue          # re-plan with the request applied (batch discarded)
+                    delay = due - time.monotonic()
+                    if delay > 0:
+                        time.sleep(delay)
+            self._publish(batch)
+            self.t_last = float(times[-1])
+            self.k_next += len(times)
+            self._cycles(self.t_last)
+
+    def _next_batch(self):
+        """Output times to publish next, and the wall time they are due (None = now)."""
+        p = self.params.values
+        rate = p['rate']
+        rtf = p['real_time_factor']
+        external = self._external_clock()
+        if external:
+            now_ns = self.get_clock().now().nanoseconds
+            if now_ns == 0:
+                if not self._warned_clock:
+                    self.get_logger().warning('use_sim_time is true and publish_clock false: '
+                                              'waiting for /clock')
+                    self._warned_clock = True
+                return None, None
+            t_target = (now_ns - self.origin_ns) * 1e-9
+            max_n = 1000
+        elif rtf > 0:
+            max_n = max(1, int(round(0.002 * rate * rtf)))
+        else:
+            max_n = 500
+        k = self.k_next + np.arange(max_n)
+        times = self.grid_t0 + k / rate
+        if self.t_finish is not None:
+            times = times[times <= self.t_finish + 1e-9]
+        if external:
+            times = times[times <= t_target]
+        if times.size == 0:
+            if self.t_finish is not None and (self.t_last or 0.0) + 1.0 / rate > self.t_finish + 1e-9:
+                self._cycles(self.t_finish)
+            return None, None
+        due = None
+        if not external and rtf > 0:
+            if self.anchor is None:
+                self.anchor = (float(times[0]), time.monotonic())
+            due = self.anchor[1] + (float(times[0]) - self.anchor[0]) / rtf
+        return times, due
+
+    def _external_clock(self) -> bool:
+        use_sim = self.get_parameter('use_sim_time').value if self.has_parameter('use_sim_time') else False
+        return bool(use_sim) and not self.params.values['publish_clock']
+
+    def _stamps(self, times):
+        return stamp_parts(self.origin_ns + np.round(np.asarray(times) * 1e9).astype(np.int64))
+
+    def _serialize(self, out):
+        n = out['t'].size
+        sec, nsec = self._stamps(out['t'])
+        a, ad, tau = out['alpha'], out['alpha_dot'], out['tau']
+        js = self.cdr_js.fill(n, sec=sec, nsec=nsec, p0=a[:, 0], p1=a[:, 1], v0=ad[:, 0], v1=ad[:, 1],
+                              e0=tau[:, 0], e1=tau[:, 1])
+        x, y, th = out['pose'][:, 0], out['pose'][:, 1], out['pose'][:, 2]
+        qz, qw = _yaw_quat(th)
+        pose = self.cdr_pose.fill(n, sec=sec, nsec=nsec, x=x, y=y, qz=qz, qw=qw)
+        xi = out['xi']
+        odom = self.cdr_odom.fill(n, sec=sec, nsec=nsec, x=x, y=y, qz=qz, qw=qw,
+                                  vx=xi[:, 0], vy=xi[:, 1], wz=xi[:, 2])
+        clock = self.cdr_clock.fill(n, sec=sec, nsec=nsec) if self.params.values['publish_clock'] else None
+        markers = None
+        mrate = self.params.values['marker_rate']
+        if mrate > 0:
+            every = max(1, int(round(self.params.values['rate'] / mrate)))
+            idx = np.nonzero((self.k_next + np.arange(n)) % every == 0)[0]
+            if idx.size:
+                links = self.sw.link_poses(a[idx])                     # (m, 3, 3) middle-link frame
+                g = out['pose'][idx]
+                world = se2_compose(g[:, None, :], links)              # (m, 3 links, 3)
+                vals = {}
+                for i in range(3):
+                    mqz, mqw = _yaw_quat(world[:, i, 2])
+                    vals.update({f'sec{i}': sec[idx], f'nsec{i}': nsec[idx], f'x{i}': world[:, i, 0],
+                                 f'y{i}': world[:, i, 1], f'qz{i}': mqz, f'qw{i}': mqw})
+                markers = (set(idx.tolist()), self.cdr_markers.fill(idx.size, **vals))
+        return n, js, pose, odom, clock, markers
+
+    def _publish(self, batch):
+        n, js, pose, odom, clock, markers = batch
+        jsb, pb, ob = js.tobytes(), pose.tobytes(), odom.tobytes()
+        sj, sp, so = self.cdr_js.size, self.cdr_pose.size, self.cdr_odom.size
+        cb = clock.tobytes() if clock is not None else None
+        sc = self.cdr_clock.size
+        mset, mb, sm, mi = (markers[0], markers[1].tobytes(), self.cdr_markers.size, 0) if markers else (None, None, 0, 0)
+        pj, pp, po, pc, pm = (_raw_publish(p) for p in (self.pub_js, self.pub_pose, self.pub_odom,
+                                                          self.pub_clock, self.pub_markers))
+        count = 0
+        for i in range(n):
+            if cb is not None:
+                pc(cb[i * sc:(i + 1) * sc])
+                count += 1
+            pj(jsb[i * sj:(i + 1) * sj])
+            pp(pb[i * sp:(i + 1) * sp])
+            po(ob[i * so:(i + 1) * so])
+            count += 3
+            if mset is not None and i in mset:
+                pm(mb[mi * sm:(mi + 1) * sm])
+                mi += 1
+                count += 1
+        self.published += count
+
+    # ------------------------------------------------------------------ requests
+    def _handle_requests(self):
+        while self._requests:
+            kind, payload = self._requests.popleft()
+            if kind == 'gait':
+                self._start_gait(payload)
+            elif kind == 'prediction':
+                gait, pred = payload
+                if gait is self.gait:
+                    self.prediction = pred
+                    self._publish_status()
+            elif kind == 'rejected':
+                self.last_reason = f'gait rejected: {payload}'
+                self._publish_status(level=DiagnosticStatus.WARN)
+            elif kind == 'reset':
+                self._reset()
+            elif kind == 'params':
+                self._apply_params(payload)
+
+    def _t_now(self) -> float:
+        return self.t_last if self.t_last is not None else 0.0
+
+    def _new_sim(self):
+        p = self.params.values
+        return SwimmerSim(self.sw, pose=p['initial_pose'], alpha2=p['initial_shape'][1],
+                          tolerance=p['tolerance'], integrator=p['integrator'])
+
+    def _start_gait(self, gait: Gait):
+        p = self.params.values
+        first = self.sim is None
+        if first:
+            self.sim = self._new_sim()
+            clock_now = self.get_clock().now().nanoseconds
+            self.origin_ns = 0 if p['publish_clock'] else clock_now
+            t0 = 0.0
+            self.grid_t0, self.k_next = 0.0, 0
+            self.drive = Drive(gait, t0)
+            self.wall_start, self.sim_start = time.monotonic(), 0.0
+        else:
+            t0 = self._t_now()
+            if self.state == 'finished' or self.drive is None:
+                self.drive = Drive(gait, t0)
+            else:
+                self.drive = Drive(gait, t0, previous=self.drive.simplify(t0), transition=p['transition_time'])
+            self.grid_t0, self.k_next = t0 + 1.0 / p['rate'], 0
+            self.wall_start, self.sim_start = time.monotonic(), t0
+        self.sim.start(self.drive, t0)
+        self.gait = gait
+        self.prediction = {}
+        self.anchor = None
+        self._begin_cycles(t0)
+        self.state = 'running'
+        self.last_reason = ''
+        self.get_logger().info(f'gait accepted: period {gait.period:.6g} s, {gait.times.size} samples '
+                               f'({gait.kind}), starting at t = {t0:.6g} s')
+        self._publish_status()
+
+    def _reset(self):
+        if self.sim is None:
+            return
+        t0 = self._t_now()
+        p = self.params.values
+        self.sim = self._new_sim()
+        if self.gait is not None:
+            self.drive = Drive(self.gait, t0)
+            self.sim.start(self.drive, t0)
+            self.grid_t0, self.k_next = t0 + 1.0 / p['rate'], 0
+            self.anchor = None
+            self.wall_start, self.sim_start = time.monotonic(), t0
+            self._begin_cycles(t0)
+            self.state = 'running'
+        self.get_logger().info('reset to the initial pose and shape')
+        self._publish_status()
+
+    def _apply_params(self, changed: dict):
+        model_keys = {s.name for s in MODEL_PARAMS}
+        p = self.params.values
+        if model_keys & changed.keys():
+            with self._lock:
+                self.sw = model_from(p)
+            if self.sim is not None:
+                self.sim.set_swimmer(self.sw, self._t_now())
+                self._begin_cycles(self._t_now()) if self.state == 'running' else None
+            if self.gait is not None:
+                self.prediction = self._predict(self.gait)
+            self._build_templates()
+        if 'rate' in changed and self.sim is not None:
+            self.grid_t0, self.k_next = self._t_now() + 1.0 / p['rate'], 0
+        if {'rate', 'real_time_factor'} & changed.keys():
+            self.anchor = None
+            self.wall_start, self.sim_start = time.monotonic(), self._t_now()
+        if {'world_frame', 'body_frame'} & changed.keys():
+            self._build_templates()
+        if self.sim is not None:
+            self.sim.tol = p['tolerance']
+            self.sim.integrator = p['integrator']
+        if 'max_cycles' in changed and self.state in ('running', 'finished') and self.gait is not None:
+            n = p['max_cycles']
+            self.t_finish = (self.cycle['t_start'] + n * self.gait.period) if n > 0 else None
+            if self.state == 'finished' and (n == 0 or self.cycle['n'] < n):
+                self.state = 'running'
+        if 'frame' in changed and self.gait is not None:
+            self.prediction = self._predict(self.gait)
+            if self.state == 'running':
+                self._begin_cycles(self._t_now())
+        self._publish_status()
+
+    # ------------------------------------------------------------------ cycles
+    t_finish = None
+
+    def _frame_pose(self, pose, r):
+        from passive_swimmer_ros.physics import make_frame
+        beta, _ = make_frame(self.sw, self.params.values['frame']).offset(np.asarray(r, float))
+        return se2_compose(pose, beta)
+
+    def _boundary(self, t):
+        y = self.sim.state([t])[0]
+        a1, _ = self.drive([t])
+        r = np.array([float(a1[0]), y[0]])
+        return {'t': t, 'pose': y[1:4], 'r': r, 'E': y[4], 'frame_pose': self._frame_pose(y[1:4], r)}
+
+    def _begin_cycles(self, t0):
+        n_max = self.params.values['max_cycles']
+        self.cycle = {'t_start': t0, 'n': 0, 'last': self._boundary(t0), 'history': []}
+        self.t_finish = (t0 + n_max * self.gait.period) if n_max > 0 else None
+
+    def _cycles(self, t_now):
+        T = self.gait.period
+        changed = False
+        while self.cycle['t_start'] + (self.cycle['n'] + 1) * T <= t_now + 1e-9:
+            n = self.cycle['n'] + 1
+            b = self._boundary(self.cycle['t_start'] + n * T)
+            a = self.cycle['last']
+            d = se2_between(a['frame_pose'], b['frame_pose'])
+            dm = se2_between(a['pose'], b['pose'])
+            E = b['E'] - a['E']
+            rec = {'cycle': n, 'displacement': d.tolist(), 'displacement_middle': dm.tolist(),
+                   'speed': float(np.hypot(d[0], d[1]) / T), 'energy': float(E),
+                   'average_power': float(E / T), 'efficiency': float(abs(d[0]) / E) if E > 0 else 0.0,
+                   'alpha2_drift': float(abs(b['r'][1] - a['r'][1]))}
+            self.cycle['history'].append(rec)
+            self.cycle['last'] = b
+            self.cycle['n'] = n
+            changed = True
+            now = time.monotonic()
+            log = self.get_logger().info if now - getattr(self, '_last_cycle_log', 0.0) > 0.5 or n <= 3 \
+                else self.get_logger().debug
+            self._last_cycle_log = now
+            log(f"cycle {n}: speed {rec['speed']:.6g}, power {rec['average_power']:.6g}, "
+                                   f"efficiency {rec['efficiency']:.6g}, alpha2 drift {rec['alpha2_drift']:.2e}")
+        n_max = self.params.values['max_cycles']
+        if n_max > 0 and self.cycle['n'] >= n_max and self.state == 'running':
+            self.state = 'finished'
+            self.get_logger().info(f'finished {n_max} cycles: holding (a new gait or ~/reset restarts)')
+            changed = True
+        if changed:
+            self._publish_status()
+        self.sim.forget_before(t_now - 1.5 * T)
+
+    # ------------------------------------------------------------------ status
+    def _publish_status(self, level=DiagnosticStatus.OK):
+        st = DiagnosticStatus()
+        st.name = self.get_fully_qualified_name()
+        st.hardware_id = self.params.values['swimmer']
+        st.level = level
+        self._status_seq = getattr(self, '_status_seq', 0) + 1
+        vals = [_kv('sequence', self._status_seq), _kv('state', self.state),
+                _kv('sim_time', float(self._t_now())),
+                _kv('messages_published', self.published), _kv('frame', self.params.values['frame'])]
+        msg = self.state
+        if self.gait is not None and self.cycle:
+            T = self.gait.period
+            hist = self.cycle['history']
+            vals += [_kv('gait_period', float(T)), _kv('gait_kind', self.gait.kind),
+                     _kv('gait_samples', int(self.gait.times.size)),
+                     _kv('gait_start', float(self.cycle['t_start'])),
+                     _kv('gait_start_stamp', float((self.origin_ns + round(self.cycle['t_start'] * 1e9)) * 1e-9)),
+                     _kv('cycles_completed', int(self.cycle['n'])),
+                     _kv('alpha1_coefficients', self.gait.coefficients)]
+            if self.wall_start is not None:
+                wall = time.monotonic() - self.wall_start
+                if wall > 0:
+                    vals.append(_kv('achieved_real_time_factor', float((self._t_now() - self.sim_start) / wall)))
+            if hist:
+                last = hist[-1]
+                for k, v in last.items():
+                    if k != 'cycle':
+                        vals.append(_kv('last_cycle_' + k, v if not isinstance(v, list) else v))
+                settled = hist[1:] if len(hist) > 1 else hist
+                mean = {k: float(np.mean([h[k] for h in settled])) for k in ('speed', 'average_power', 'efficiency')}
+                vals += [_kv('mean_speed', mean['speed']), _kv('mean_average_power', mean['average_power']),
+                         _kv('mean_efficiency', mean['efficiency']),
+                         _kv('mean_over_cycles', json.dumps([h['cycle'] for h in settled])),
+                         _kv('cycle_speeds', [h['speed'] for h in hist])]
+                msg = f"{self.state}: cycle {self.cycle['n']}, mean speed {mean['speed']:.6g}"
+            if self.prediction:
+                pr = self.prediction
+                vals += [_kv('predicted_speed', float(pr['speed'])),
+                         _kv('predicted_average_power', float(pr['average_power'])),
+                         _kv('predicted_efficiency', float(pr['efficiency'])),
+                         _kv('predicted_displacement', pr['displacement']),
+                         _kv('predicted_displacement_middle', pr['displacement_middle']),
+                         _kv('predicted_exact', str(pr['exact']).lower())]
+                if hist:
+                    err = (mean['speed'] - pr['speed']) / pr['speed'] * 100 if pr['speed'] else float('nan')
+                    vals.append(_kv('speed_error_percent', float(err)))
+                    msg += f" (predicted {pr['speed']:.6g}, {err:+.4f} %)"
+        if self.last_reason:
+            msg += f'; {self.last_reason}'
+        st.message = msg
+        st.values = vals
+        try:
+            self.pub_status.publish(st)
+        except Exception:  # noqa: BLE001 - shutting down
+            pass
+
+    # ------------------------------------------------------------------ shutdown
+    def close(self):
+        self._stop.set()
+        self._wake.set()
+        self._thread.join(timeout=5.0)
+
+
+def main(args=None) -> int:
+    return run_node(lambda _argv: SwimmerSimulatorNode(), NODE_NAME, USAGE, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
