@@ -120,11 +120,11 @@ def _run_slsqp(problem, x0, bounds, max_iterations, progress, should_stop, label
 
     def cons(x):
         o = problem.evaluate(x)
-        return o['cons'] if o['ok'] else -np.ones(4 * problem.n)
+        return o['cons'] if o['ok'] else -np.ones(problem.constraint_count)
 
     def cons_jac(x):
         o = problem.evaluate(x)
-        return o['cons_jac'] if o['ok'] else np.zeros((4 * problem.n, x.size))
+        return o['cons_jac'] if o['ok'] else np.zeros((problem.constraint_count, x.size))
 
     def callback(xk):
         history['it'] += 1
@@ -307,6 +307,7 @@ def optimize_fully_actuated(swimmer, fourier_order=4, joint_limit=2.0, frame=DEF
     problem = FullyActuatedProblem(swimmer, direction=direction, fourier_order=order, waypoints=waypoints,
                                    frame=frame, joint_limit=joint_limit, zero_net_rotation=zero_net_rotation)
     bounds = [(-joint_limit, joint_limit)] * (2 * m)
+    bounds[2] = (0.0, 0.0)   # phase gauge: s1 of alpha1 = 0 (a time shift of the loop changes nothing)
     best, best_f, iters = None, -np.inf, 0
     try:
         for i, x0 in enumerate(seeds):
@@ -327,15 +328,15 @@ def optimize_fully_actuated(swimmer, fourier_order=4, joint_limit=2.0, frame=DEF
     P = 1e-3 if power is None else float(power)
     s = o['s']
     T = s / np.sqrt(P)   # constant-power execution: s = sqrt(P) T
-    c1r, c2r = constant_power_coefficients(swimmer, c1, c2, order_out=max(order, 8))
+    c1r, c2r = constant_power_coefficients(swimmer, c1, c2, order_out=max(order, 12))
     ev = evaluate_gait(swimmer, c1r, T, alpha2_coefficients=c2r, frame=frame, waypoints=max(128, waypoints))
-    eta2 = abs(o['g'][0]) / s
-    extra = {'displacement_per_path_length': eta2, 'g_x': float(abs(o['g'][0])), 's': float(s),
+    eta2 = float(o['f'])
+    extra = {'displacement_per_path_length': eta2, 'g_x': float(np.hypot(o['g'][0], o['g'][1])), 's': float(s),
              'power': P, 'speed_at_power': eta2 * np.sqrt(P),
              'pacing': 'constant power (reparametrised by metric arc length)',
              'image_coefficients_alpha1': c1.tolist(), 'image_coefficients_alpha2': c2.tolist()}
     wall = time.perf_counter() - t0
-    msg = (f'{swimmer.kind} fully actuated optimum: g_x/s {eta2:.6g}, g_x {abs(o["g"][0]):.4g}, s {s:.4g}, '
+    msg = (f'{swimmer.kind} fully actuated optimum: g_x/s {eta2:.6g}, g_x {extra["g_x"]:.4g}, s {s:.4g}, '
            f'speed {eta2 * np.sqrt(P):.4g} at power {P:.3g}; {iters} iterations, {wall:.2f} s')
     return OptimizationResult(True, msg, 'fully-actuated', alpha1_coefficients=c1r, alpha2_coefficients=c2r,
                               period=T, evaluation=ev, iterations=iters, evaluations=problem.evaluations,

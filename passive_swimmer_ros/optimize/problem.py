@@ -69,6 +69,9 @@ def conjugate_with_tangent(g, dg, beta, dbeta):
     return gF, dgF
 
 
+CONSTRAINT_OVERSAMPLING = 3
+
+
 class GaitProblem:
     """Common sampling and caching for the objectives."""
 
@@ -82,6 +85,9 @@ class GaitProblem:
         self.joint_limit = float(joint_limit)
         self.phi, self.dphi = fourier.basis(self.order, self.n)
         self.D = fourier.diff_matrix(self.n)
+        # joint limits are imposed on a 3x denser set of phases (spectral interpolation of the
+        # waypoints), so that the continuous trajectory respects them between waypoints too
+        self.F = fourier.interpolation_matrix(self.n, CONSTRAINT_OVERSAMPLING * self.n)
         self.evaluations = 0
         self._cache_key = None
         self._cache = None
@@ -109,8 +115,14 @@ class GaitProblem:
         dp = 2 * np.einsum('pni,ni->pn', drp, Mrp) + np.einsum('ni,pnij,nj->pn', rp, dM_dr, rp)
         return p, dp, Mrp
 
+    @property
+    def constraint_count(self):
+        return 4 * self.F.shape[0]
+
     def constraint_values(self, alpha, dalpha):
-        """limit - |alpha| >= 0 as 2 n rows per joint, with Jacobian rows."""
+        """limit - |alpha| >= 0 at the oversampled phases (2 m rows per joint), with Jacobian rows."""
+        alpha = self.F @ alpha
+        dalpha = dalpha @ self.F.T
         L = self.joint_limit
         vals = np.concatenate([L - alpha, L + alpha])
         jac = np.concatenate([-dalpha.T, dalpha.T])
@@ -180,7 +192,9 @@ class PassiveProblem(GaitProblem):
         drp = np.stack([da1p, da2p], axis=-1)
         g, dg = self._displacement(r, rp, dr, drp, geo)
         p, dp, _ = self._power_terms(rp, drp, dr, geo)
-        gx, dgx = self.direction * g[0], self.direction * dg[:, 0]
+        # progress = |translation| per cycle (frame invariant when the net rotation is zero)
+        gx = np.hypot(g[0], g[1])
+        dgx = (g[0] * dg[:, 0] + g[1] * dg[:, 1]) / max(gx, 1e-300)
         E = p.mean() / T
         dE = dp.mean(axis=1) / T
         dE[-1] -= E                      # d/d log T of 1/T
@@ -201,11 +215,24 @@ class PassiveProblem(GaitProblem):
 
 
 class FullyActuatedProblem(GaitProblem):
-    """g_x / s over both joints' coefficients, x = (c1, c2)."""
+    """|g| / s over both joints' coefficients, x = (c1, c2).
 
-    def __init__(self, swimmer, direction=1.0, **kw):
+    |g| is the net translation per cycle (= |g_x| in the direction of travel; with zero net
+    rotation it is the same in every body frame).  The time-shift invariance of a Fourier loop
+    is removed by the optimizer fixing s1 of alpha1 to 0.
+
+    objective 'path' (default): g_x / s, pacing-free.  'pacing': g_x / sqrt(mean r'^T M r'),
+    which is both the speed at unit average power and sqrt(v x efficiency) at speed v when the
+    gait keeps its Fourier pacing (Cauchy-Schwarz: <= g_x / s, equal at constant power).  Used
+    to check that speed- and efficiency-optimal fully actuated gaits share the g_x/s image.
+    """
+
+    def __init__(self, swimmer, direction=1.0, objective='path', **kw):
         super().__init__(swimmer, **kw)
         self.direction = float(direction)
+        if objective not in ('path', 'pacing'):
+            raise ValueError(f"objective must be 'path' or 'pacing' (got {objective!r})")
+        self.objective = objective
 
     @property
     def size(self):
@@ -240,9 +267,17 @@ class FullyActuatedProblem(GaitProblem):
         sq = np.sqrt(np.maximum(p, 1e-300))
         s = sq.mean()
         ds = (dp / (2 * sq)).mean(axis=1)
-        gx, dgx = self.direction * g[0], self.direction * dg[:, 0]
-        f = gx / s
-        df = dgx / s - gx * ds / s ** 2
+        # progress = |translation| per cycle (frame invariant when the net rotation is zero)
+        gx = np.hypot(g[0], g[1])
+        dgx = (g[0] * dg[:, 0] + g[1] * dg[:, 1]) / max(gx, 1e-300)
+        if self.objective == 'path':
+            f = gx / s
+            df = dgx / s - gx * ds / s ** 2
+        else:
+            q = np.sqrt(p.mean())
+            dq = dp.mean(axis=1) / (2 * q)
+            f = gx / q
+            df = dgx / q - gx * dq / q ** 2
         cv1, cj1 = self.constraint_values(a1, dr[:, :, 0])
         cv2, cj2 = self.constraint_values(a2, dr[:, :, 1])
         out = {'ok': True, 'f': f, 'df': df, 'g': g, 'dg': dg, 's': s, 'c1': c1, 'c2': c2,

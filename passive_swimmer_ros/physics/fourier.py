@@ -135,3 +135,20 @@ def spectral_derivative(x) -> np.ndarray:
     if n % 2 == 0:
         k[-1] = 0.0
     return np.fft.irfft(2j * np.pi * k * np.fft.rfft(x, axis=-1), n=n, axis=-1)
+
+
+@lru_cache(maxsize=16)
+def _interp_matrix(n: int, m: int) -> np.ndarray:
+    order = (n - 1) // 2          # drop an even n's Nyquist mode (not representable as a real series)
+    eye = np.eye(n)
+    coeffs = fit(eye, order)      # (n, 2 order + 1): coefficients of each unit sample
+    phi, _ = basis(order, m)
+    F = coeffs @ phi.T            # (n, m)
+    F = F.T.copy()
+    F.setflags(write=False)
+    return F
+
+
+def interpolation_matrix(n: int, m: int) -> np.ndarray:
+    """(m, n) matrix taking n equally spaced periodic samples to m equally spaced phases (spectral)."""
+    return _interp_matrix(int(n), int(m))
