@@ -1,0 +1,360 @@
+"""PNG figures of the comparisons (matplotlib object API with the Agg canvas; no pyplot state).
+
+Every function takes the dict of ``comparisons.analyze_swimmer`` (the private '_' keys hold
+the samples) and writes one PNG, returning its path.
+"""
+from __future__ import annotations
+
+import os
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.collections import LineCollection
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+
+NAMES = {'purcell': 'Purcell', 'tlink': 'T-link'}
+PASSIVE = '#d62728'
+DPI = 130
+
+
+def _figure(w, h):
+    fig = Figure(figsize=(w, h), dpi=DPI)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _save(fig, path):
+    fig.savefig(path, dpi=DPI)
+    return path
+
+
+def _name(d):
+    return NAMES.get(d['swimmer'], d['swimmer'])
+
+
+def _sub(d):
+    return f"k = {d['stiffness']:g}, {d['frame']} frame"
+
+
+# --------------------------------------------------------------------------- CCF maps
+def _power_line(ax, a1, a2, power, color=PASSIVE, wmin=0.6, wmax=6.0, zorder=4):
+    """Closed gait as a LineCollection with linewidth ~ |power| (white halo underneath)."""
+    a1 = np.append(a1, a1[0])
+    a2 = np.append(a2, a2[0])
+    p = np.abs(np.asarray(power, float))
+    p = np.append(p, p[0])
+    pm = 0.5 * (p[:-1] + p[1:])
+    widths = wmin + (wmax - wmin) * pm / pm.max() if pm.max() > 0 else np.full(pm.size, wmin)
+    seg = np.stack([np.stack([a1[:-1], a2[:-1]], -1), np.stack([a1[1:], a2[1:]], -1)], axis=1)
+    ax.add_collection(LineCollection(seg, linewidths=widths + 2.0, colors='white', zorder=zorder, capstyle='round'))
+    ax.add_collection(LineCollection(seg, linewidths=widths, colors=color, zorder=zorder + 0.1, capstyle='round'))
+
+
+def _arrow(ax, a1, a2, color, j=None, zorder=6):
+    n = len(a1)
+    j = n // 8 if j is None else j
+    k = (j + max(1, n // 40)) % n
+    ax.annotate('', xy=(a1[k], a2[k]), xytext=(a1[j], a2[j]), zorder=zorder,
+                arrowprops=dict(arrowstyle='-|>', color=color, lw=1.5, mutation_scale=16))
+
+
+def _ccf_background(ax, grid, D, vmax, cmap='PuOr_r'):
+    e = (grid[0], grid[-1], grid[0], grid[-1])
+    im = ax.imshow(np.asarray(D).T, origin='lower', extent=e, cmap=cmap, vmin=-vmax, vmax=vmax,
+                   interpolation='bilinear', aspect='equal')
+    ax.contour(grid, grid, np.asarray(D).T, levels=[0.0], colors='0.35', linewidths=0.8, linestyles=':')
+    return im
+
+
+def figure_ccf_gaits(d, path):
+    m = d['ccf_map']
+    g = np.asarray(m['_grid'])
+    D = np.asarray(m['_ccf_x'])
+    vmax = float(np.max(np.abs(D)))
+    jl = d.get('joint_limit', None)
+    fig = _figure(13.0, 6.2)
+    axes = [fig.add_axes([0.06, 0.11, 0.36, 0.76]), fig.add_axes([0.50, 0.11, 0.36, 0.76])]
+    cax = fig.add_axes([0.89, 0.11, 0.015, 0.76])
+    fa = d['optima']['fully-actuated']
+    for ax, objective, label in zip(axes, ('speed', 'efficiency'), ('(a) speed-optimal', '(b) efficiency-optimal')):
+        im = _ccf_background(ax, g, D, vmax)
+        o = d['optima'][objective]
+        a1, a2 = np.asarray(o['_alpha1']), np.asarray(o['_alpha2'])
+        if jl:
+            ax.plot([-jl, jl, jl, -jl, -jl], [-jl, -jl, jl, jl, -jl], color='0.4', lw=0.8, ls='--', zorder=2)
+        ax.plot(np.append(fa['_alpha1'], fa['_alpha1'][0]), np.append(fa['_alpha2'], fa['_alpha2'][0]),
+                color='k', lw=1.6, zorder=3)
+        _arrow(ax, np.asarray(fa['_alpha1']), np.asarray(fa['_alpha2']), 'k')
+        _power_line(ax, a1, a2, o['_power_actuator'])
+        _arrow(ax, a1, a2, PASSIVE)
+        ax.set_xlim(g[0], g[-1])
+        ax.set_ylim(g[0], g[-1])
+        ax.set_xlabel(r'$\alpha_1$ (driven joint) [rad]')
+        ax.set_ylabel(r'$\alpha_2$ (passive joint) [rad]')
+        if objective == 'speed':
+            txt = (f"passive: T = {o['period']:.3g} s, speed {o['forward_speed']:.4g} L/s, P = {o['average_power']:.3g}\n"
+                   f"fully actuated: g_x/s = {fa['displacement_per_path_length']:.4g}")
+        else:
+            txt = (f"passive: T = {o['period']:.3g} s, efficiency {o['efficiency']:.4g}, max|α| = "
+                   f"{max(o['max_abs_alpha']):.3g} rad\nfully actuated: g_x/s = {fa['displacement_per_path_length']:.4g}")
+        ax.set_title(f'{label} gaits, {_name(d)} swimmer\n{txt}', fontsize=10)
+        span = max(np.ptp(a1), np.ptp(a2))
+        if span < 0.1 * (g[-1] - g[0]):
+            # the passive optimum is tiny: zoomed inset around it
+            ins = ax.inset_axes([0.03, 0.62, 0.34, 0.34])
+            c1, c2 = 0.5 * (a1.max() + a1.min()), 0.5 * (a2.max() + a2.min())
+            h = 0.65 * max(span, 1e-12)
+            ins.set_facecolor(im.cmap(im.norm(float(np.interp(0, g, D[:, len(g) // 2])))))
+            _power_line(ins, a1, a2, o['_power_actuator'], wmin=0.5, wmax=3.5)
+            _arrow(ins, a1, a2, PASSIVE)
+            ins.set_xlim(c1 - h, c1 + h)
+            ins.set_ylim(c2 - h, c2 + h)
+            ins.set_aspect('equal')
+            ins.tick_params(labelsize=6)
+            ins.set_title(f'passive gait, zoom ×{(g[-1] - g[0]) / (2 * h):.0f}', fontsize=7, pad=2)
+            ins.ticklabel_format(style='sci', scilimits=(-2, 2))
+            ins.xaxis.get_offset_text().set_fontsize(6)
+            ins.yaxis.get_offset_text().set_fontsize(6)
+    cb = fig.colorbar(im, cax=cax)
+    cb.set_label(r'$D(-A)_x$, ' + d['frame'] + ' frame [body lengths / rad$^2$]')
+    handles = [Line2D([], [], color=PASSIVE, lw=4, label='passive optimum (line width ∝ |actuator power α̇₁τ₁|)'),
+               Line2D([], [], color='k', lw=1.6, label='fully actuated optimum (constant power)'),
+               Line2D([], [], color='0.35', lw=0.8, ls=':', label='CCF = 0'),
+               Line2D([], [], color='0.4', lw=0.8, ls='--', label='joint limit')]
+    fig.legend(handles=handles, loc='lower center', ncol=4, fontsize=9, frameon=False, bbox_to_anchor=(0.47, 0.0))
+    fig.suptitle(f'Constraint curvature and optimal gaits ({_sub(d)})', fontsize=12, y=0.995)
+    return _save(fig, path)
+
+
+# --------------------------------------------------------------------------- power over a cycle
+def figure_power(d, path):
+    fig = _figure(12.0, 7.4)
+    gs = fig.add_gridspec(2, 2, height_ratios=[1.6, 1.0], hspace=0.42, wspace=0.28,
+                          left=0.08, right=0.98, top=0.88, bottom=0.08)
+    et = d.get('efficiency_table', {})
+    fa_rows = {r['reference']: r['rows'][2] for r in et.get('rows', [])}
+    for col, (objective, label) in enumerate((('speed', '(a) passive speed optimum'),
+                                              ('efficiency', '(b) passive efficiency optimum'))):
+        o = d['optima'][objective]
+        tau = np.append(o['_tau'], 1.0)
+        close = lambda v: np.append(v, v[0])  # noqa: E731
+        ax = fig.add_subplot(gs[0, col])
+        ax.plot(tau, close(o['_power_actuator']), color=PASSIVE, lw=2, label=r'passive: actuator power $\dot\alpha_1\tau_1$')
+        ax.plot(tau, close(o['_power_dissipated']), color=PASSIVE, lw=1.2, ls='--',
+                label=r'passive: power dissipated $\dot r^T M \dot r$')
+        ax.axhline(o['average_power'], color=PASSIVE, lw=0.8, ls=':', label=f"passive average {o['average_power']:.3g}")
+        fa = fa_rows.get(f'passive {objective} optimum')
+        if fa is not None:
+            ax.axhline(fa['average_power'], color='k', lw=1.6,
+                       label=f"fully actuated optimum, same speed: constant {fa['average_power']:.3g}")
+        ax.axhline(0, color='0.6', lw=0.6)
+        ax.set_xlim(0, 1)
+        ax.set_xlabel('phase t / T')
+        ax.set_ylabel('power [energy units / s]')
+        ax.set_title(f"{label}: T = {o['period']:.3g} s, speed {o['forward_speed']:.3g} L/s", fontsize=10)
+        ax.legend(fontsize=8, loc='best')
+        ax.ticklabel_format(axis='y', style='sci', scilimits=(-3, 3))
+        ax2 = fig.add_subplot(gs[1, col])
+        ax2.plot(tau, close(o['_alpha1']), color='k', lw=1.5, label=r'$\alpha_1$ (driven)')
+        ax2.plot(tau, close(o['_alpha2']), color=PASSIVE, lw=1.5, ls='--', label=r'$\alpha_2$ (passive response)')
+        ax2.set_xlim(0, 1)
+        ax2.set_xlabel('phase t / T')
+        ax2.set_ylabel('joint angle [rad]')
+        ax2.legend(fontsize=8, loc='upper right')
+        ax2.ticklabel_format(axis='y', style='sci', scilimits=(-2, 3))
+    fig.suptitle(f'Power over one cycle, {_name(d)} swimmer ({_sub(d)})', fontsize=12)
+    return _save(fig, path)
+
+
+# --------------------------------------------------------------------------- Bode
+def figure_bode(d, path):
+    b = d['bode']
+    w = np.asarray(b['_omega'])
+    wc = b['corner_frequency_rad_s']
+    insets = b['insets']
+    fig = _figure(10.0, 8.6)
+    n = len(insets)
+    gs = fig.add_gridspec(3, n, height_ratios=[1.05, 1.5, 1.5], hspace=0.45, wspace=0.35,
+                          left=0.1, right=0.97, top=0.9, bottom=0.07)
+    axm = fig.add_subplot(gs[1, :])
+    axp = fig.add_subplot(gs[2, :], sharex=axm)
+    axm.semilogx(w, b['_magnitude_db'], color='k', lw=1.8)
+    axp.semilogx(w, b['_phase_deg'], color='k', lw=1.8)
+    axm.axhline(b['high_frequency_gain_db'], color='0.5', lw=0.8, ls='--',
+                label=f"high-frequency gain 1/|C_eq| = {b['high_frequency_gain']:.3g} ({b['high_frequency_gain_db']:.2f} dB)")
+    spd = d['optima']['speed']
+    w_opt = 2 * np.pi / spd['period']
+    for ax in (axm, axp):
+        ax.axvline(wc, color='tab:blue', lw=1.2, label=f'corner frequency ω_c = k/M22(0) = {wc:.3g} rad/s')
+        ax.axvline(w_opt, color=PASSIVE, lw=1.0, ls='-.', label=f'speed-optimal drive, fundamental 2π/T = {w_opt:.3g} rad/s')
+        ax.grid(True, which='both', lw=0.3, alpha=0.6)
+    letters = 'ABCDEFGH'
+    for i, ins in enumerate(insets):
+        for ax, key in ((axm, 'gain_db'), (axp, 'phase_deg')):
+            ax.plot([ins['omega']], [ins[key]], 'o', color='tab:green', ms=5, zorder=5)
+            ax.annotate(letters[i], (ins['omega'], ins[key]), textcoords='offset points', xytext=(4, 5), fontsize=9,
+                        color='tab:green')
+        a = fig.add_subplot(gs[0, i])
+        a1, a2 = np.append(ins['_alpha1'], ins['_alpha1'][0]), np.append(ins['_alpha2'], ins['_alpha2'][0])
+        a.plot(a1, a2, color='tab:green', lw=1.5)
+        _arrow(a, np.asarray(ins['_alpha1']), np.asarray(ins['_alpha2']), 'tab:green')
+        a.set_xlim(-1.15, 1.15)
+        a.set_ylim(-1.15, 1.15)
+        a.set_aspect('equal')
+        a.tick_params(labelsize=6)
+        a.set_xlabel(r'$\alpha_1$', fontsize=7, labelpad=1)
+        if i == 0:
+            a.set_ylabel(r'$\alpha_2$ [rad]', fontsize=7, labelpad=1)
+        a.set_title(f"{letters[i]}: ω = {ins['omega_over_corner']:g} ω_c\n{ins['gain_db']:.1f} dB, {ins['phase_deg']:.0f}°",
+                    fontsize=8)
+    axm.set_ylabel('|H(iω)| [dB]')
+    axp.set_ylabel('phase of H(iω) [deg]')
+    axp.set_xlabel('drive angular frequency ω [rad/s]')
+    axm.legend(fontsize=8, loc='lower right')
+    axm.set_title('H(s) = s / (C_eq s + K_eq):  '
+                  f"K_eq = {b['K_eq']:.4g}, C_eq = {b['C_eq']:.4g}", fontsize=10)
+    fig.suptitle(f'Passive-joint transfer function, {_name(d)} swimmer (k = {d["stiffness"]:g});\n'
+                 'insets: steady-state gait (linear model) for α₁ = sin ωt', fontsize=11)
+    return _save(fig, path)
+
+
+# --------------------------------------------------------------------------- limit cycles
+def figure_limit_cycles(d, path):
+    lc = d['limit_cycles']
+    facs = lc['frequency_factors']
+    fig = _figure(5.6 * len(facs) + 0.6, 6.2)
+    axes = [fig.add_subplot(1, len(facs), i + 1) for i in range(len(facs))]
+    for ax, fac in zip(axes, facs):
+        for case in (c for c in lc['cases'] if c['omega_over_corner'] == fac):
+            a1, a2 = np.asarray(case['_alpha1']), np.asarray(case['_alpha2'])
+            ax.plot(a1, a2, color='k', lw=0.6)
+            ax.plot([a1[0]], [a2[0]], 'k.', ms=5)
+            lin = np.asarray(case['_linear_alpha2'])
+            la1 = np.asarray(case['_lc_alpha1'])
+            ax.plot(np.append(la1, la1[0]), np.append(lin, lin[0]), color=PASSIVE, lw=1.6, ls='--')
+            j = int(np.argmax(la1))
+            ax.annotate(f"{case['amplitude']:g} rad", (la1[j], lin[j]), textcoords='offset points', xytext=(4, -2),
+                        fontsize=8)
+        T = lc['cases'][[c['omega_over_corner'] for c in lc['cases']].index(fac)]['period']
+        ax.set_aspect('equal')
+        ax.set_xlabel(r'$\alpha_1$ (driven joint) [rad]')
+        ax.set_ylabel(r'$\alpha_2$ (passive joint) [rad]')
+        ax.set_title(f'ω = {fac:g} ω_c (T = {T:.3g} s)', fontsize=10)
+        ax.grid(True, lw=0.3, alpha=0.6)
+    handles = [Line2D([], [], color='k', lw=0.6, label=f"exact passive dynamics from α₂(0) = 0 ({lc['cycles']} cycles)"),
+               Line2D([], [], color='k', marker='.', ls='', label='start'),
+               Line2D([], [], color=PASSIVE, lw=1.6, ls='--', label='frequency-domain (constant-M) prediction')]
+    fig.legend(handles=handles, loc='lower center', ncol=3, fontsize=9, frameon=False)
+    fig.suptitle(f'Limit cycles for α₁ = A sin ωt, A = {", ".join(f"{a:g}" for a in lc["amplitudes"])} rad, '
+                 f'{_name(d)} swimmer', fontsize=11)
+    fig.subplots_adjust(left=0.08, right=0.98, top=0.88, bottom=0.17, wspace=0.25)
+    return _save(fig, path)
+
+
+# --------------------------------------------------------------------------- fig 12
+def _pred_plot(ax, x, s, key, exact_label='exact (simulation)', grey=False, log=True):
+    x = np.asarray(x, float)
+    plot = ax.semilogx if log else ax.plot
+    plot(x, s[f'{key}_exact'], color=PASSIVE, lw=2, label=exact_label)
+    plot(x, s[f'{key}_ccf_integral'], 'o', color=PASSIVE, mfc='none', ms=5, mew=1.2, label='CCF integral (enclosed area)')
+    plot(x, s[f'{key}_constant_ccf'], color='0.55' if grey else 'k', lw=1.4, ls='-',
+         label='constant CCF (link frame, D(0) × area)')
+
+
+def figure_fig12(d, path):
+    fs = d['frequency_sweeps']
+    ss = d['scale_sweeps']
+    fc = d['bode']['corner_frequency_hz'] if 'bode' in d else None
+    fig = _figure(15.5, 9.2)
+    axes = fig.subplots(2, 3)
+    unit_v = 'forward speed [body lengths / s]'
+    unit_e = 'efficiency |g_x| / E [body lengths / energy]'
+
+    def marks(ax, f_ref, label):
+        ax.axvline(f_ref, color='tab:green', lw=0.9, ls='-.', label=label)
+        if fc:
+            ax.axvline(fc, color='tab:blue', lw=0.8, ls=':', label=f'corner frequency {fc:.3g} Hz')
+
+    ax = axes[0, 0]
+    s = fs['optimal_speed_drive']
+    _pred_plot(ax, s['frequency'], s, 'speed')
+    marks(ax, s['reference_frequency'], f"optimal frequency {s['reference_frequency']:.3g} Hz")
+    ax.set_title('(a) speed-optimal drive shape, frequency varied', fontsize=10)
+    ax.set_xlabel('drive frequency f = 1/T [Hz]')
+    ax.set_ylabel(unit_v)
+    ax = axes[0, 1]
+    s = fs['unit_sinusoid']
+    _pred_plot(ax, s['frequency'], s, 'speed', grey=True)
+    if fc:
+        ax.axvline(fc, color='tab:blue', lw=0.8, ls=':', label=f'corner frequency {fc:.3g} Hz')
+    ax.set_title('(b) unit sinusoid α₁ = sin(2πt/T), frequency varied', fontsize=10)
+    ax.set_xlabel('drive frequency f = 1/T [Hz]')
+    ax.set_ylabel(unit_v)
+    ax = axes[0, 2]
+    s = fs['optimal_efficiency_drive']
+    _pred_plot(ax, s['frequency'], s, 'efficiency')
+    marks(ax, s['reference_frequency'], f"optimizer's frequency {s['reference_frequency']:.3g} Hz")
+    ax.set_title('(c) efficiency-optimal drive shape, frequency varied', fontsize=10)
+    ax.set_xlabel('drive frequency f = 1/T [Hz]')
+    ax.set_ylabel(unit_e)
+    ax = axes[1, 0]
+    s = ss['optimal_speed_drive']
+    _pred_plot(ax, s['scale'], s, 'speed', log=False)
+    ax.axvline(1.0, color='tab:green', lw=0.9, ls='-.', label='optimum (scale 1)')
+    ax.set_title(f"(d) speed-optimal drive scaled (T = {s['period_fixed']:.3g} s)", fontsize=10)
+    ax.set_xlabel('drive scale factor')
+    ax.set_ylabel(unit_v)
+    ax = axes[1, 1]
+    s = ss['optimal_efficiency_drive']
+    _pred_plot(ax, s['scale'], s, 'efficiency', log=False)
+    ax.axvline(1.0, color='tab:green', lw=0.9, ls='-.', label='optimum (scale 1)')
+    ax.set_title(f"(e) efficiency-optimal drive scaled (T = {s['period_fixed']:.3g} s)", fontsize=10)
+    ax.set_xlabel('drive scale factor')
+    ax.set_ylabel(unit_e)
+    ax = axes[1, 2]
+    for name, sty, lab in (('optimal_speed_drive', '-', 'speed-optimal drive'),
+                           ('optimal_efficiency_drive', '--', 'efficiency-optimal drive')):
+        s = ss[name]
+        x = np.asarray(s['scale'])
+        ei = np.maximum(np.abs(np.asarray(s['relative_error_ccf_integral'], float)) * 100, 1e-9)
+        ec = np.maximum(np.abs(np.asarray(s['relative_error_constant_ccf'], float)) * 100, 1e-9)
+        ax.semilogy(x, ei, 'o' + sty, color=PASSIVE, mfc='none', lw=1.0, label=f'CCF integral, {lab}')
+        ax.semilogy(x, ec, sty, color='k', lw=1.4, label=f'constant CCF, {lab}')
+    ax.set_title('(f) prediction error of the displacement per cycle', fontsize=10)
+    ax.set_xlabel('drive scale factor')
+    ax.set_ylabel('|prediction / exact − 1| [%]')
+    for a in axes.ravel():
+        a.grid(True, which='both', lw=0.3, alpha=0.6)
+        a.legend(fontsize=7, loc='best')
+        if a is not axes[1, 2]:
+            a.ticklabel_format(axis='y', style='sci', scilimits=(-3, 3))
+    fig.suptitle(f'Exact simulation vs CCF predictions (cf. paper Fig. 12), {_name(d)} swimmer ({_sub(d)})',
+                 fontsize=12)
+    fig.subplots_adjust(left=0.06, right=0.99, top=0.91, bottom=0.07, wspace=0.28, hspace=0.35)
+    return _save(fig, path)
+
+
+FIGURES = (('ccf_gaits', figure_ccf_gaits, 'maps'),
+           ('power', figure_power, 'tables'),
+           ('bode', figure_bode, 'frequency'),
+           ('limit_cycles', figure_limit_cycles, 'frequency'),
+           ('fig12', figure_fig12, 'sweeps'))
+
+
+def write_figures(result: dict, out_dir: str, progress=None) -> list:
+    """All figures for every swimmer in `result` (from comparisons.run_study); returns the paths."""
+    os.makedirs(out_dir, exist_ok=True)
+    paths = []
+    jl = result.get('options', {}).get('joint_limit')
+    for kind, d in result['swimmers'].items():
+        d = dict(d, joint_limit=jl)
+        for stem, fn, needs in FIGURES:
+            needed = {'maps': 'ccf_map', 'tables': 'optima', 'frequency': 'bode', 'sweeps': 'frequency_sweeps'}[needs]
+            if needed not in d:
+                continue
+            path = os.path.join(out_dir, f'{stem}_{kind}.png')
+            if progress is not None:
+                progress(f'writing {path}')
+            paths.append(fn(d, path))
+    return paths
