@@ -1,0 +1,118 @@
+"""Passive Purcell speed optimisation: our optimizer vs a plain SLSQP baseline, one run.
+
+Baseline: scipy SLSQP on the same objective (exact limit cycle + exact displacement), the
+same constraints, finite-difference gradients (scipy's default), started from the same
+sinusoid seed.  Reference: best of a multistart of our optimizer from random seeds; the
+default optimizer's result must be within 0.5 % of it.  Goal (issue 3): <= 5 s wall.
+Run: ./run env python bench/bench_optimizer.py
+"""
+import os
+import time
+
+import passive_swimmer_ros  # noqa: F401
+import numpy as np
+from scipy.optimize import minimize
+
+from passive_swimmer_ros.optimize import corner_period, optimize_gait
+from passive_swimmer_ros.optimize.optimizer import _passive_seeds
+from passive_swimmer_ros.optimize.problem import PassiveProblem
+from passive_swimmer_ros.physics import fourier, make_swimmer
+from passive_swimmer_ros.physics.frames import make_frame
+from passive_swimmer_ros.physics.gait import evaluate_samples
+from passive_swimmer_ros.physics.passive import LimitCycleError, limit_cycle
+
+
+def baseline(sw, order=4, n=100, limit=2.0, frame='com-mean'):
+    """SLSQP with finite-difference gradients on the exact objective (value-only evaluations)."""
+    phi, dphi = fourier.basis(order, n)
+    F = fourier.interpolation_matrix(n, 3 * n)
+    fr = make_frame(sw, frame)
+    Tc = corner_period(sw)
+    c0, T0 = _passive_seeds(sw, order, limit, 'speed')[0]
+    calls = {'n': 0}
+    cache = {}
+
+    def solve(x):
+        key = x.tobytes()
+        if key not in cache:
+            calls['n'] += 1
+            c, T = x[:-1], np.exp(x[-1])
+            a1, a1p = phi @ c, dphi @ c
+            try:
+                lc = limit_cycle(sw, a1, a1p, sw.stiffness * T)
+            except LimitCycleError:
+                cache[key] = None
+                return None
+            out = evaluate_samples(sw, T, a1, a1p, lc.alpha2, lc.alpha2_prime, fr)
+            cache[key] = (out['g'], T, a1, lc.alpha2)
+        return cache[key]
+
+    x0 = np.concatenate([c0, [np.log(T0)]])
+    g0 = solve(x0)[0]
+    sign = -1.0 if g0[0] < 0 else 1.0
+    scale = 1.0 / abs(g0[0] / T0)
+
+    def fun(x):
+        s = solve(x)
+        return 1e3 if s is None else -sign * s[0][0] / s[1] * scale
+
+    def ineq(x):
+        s = solve(x)
+        if s is None:
+            return -np.ones(12 * n)
+        a = np.concatenate([F @ s[2], F @ s[3]])
+        return np.concatenate([limit - a, limit + a])
+
+    def eq(x):
+        s = solve(x)
+        return np.array([1.0 if s is None else s[0][2] * scale * 1e-2])
+
+    bounds = [(-limit, limit)] * (2 * order + 1) + [(np.log(Tc / 50), np.log(20 * Tc))]
+    t0 = time.perf_counter()
+    res = minimize(fun, x0, method='SLSQP', bounds=bounds, options={'maxiter': 500, 'ftol': 1e-10},
+                   constraints=[{'type': 'ineq', 'fun': ineq}, {'type': 'eq', 'fun': eq}])
+    wall = time.perf_counter() - t0
+    s = solve(res.x)
+    return wall, calls['n'], res.nit, abs(s[0][0]) / s[1], res.message
+
+
+def main():
+    sw = make_swimmer('purcell')
+    print(f'machine: {os.cpu_count()} cores; passive Purcell, k = {sw.stiffness}, order 4, 100 waypoints, '
+          f'joint limit 2 rad, com-mean frame')
+    times = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        res = optimize_gait(sw, 'speed')
+        times.append(time.perf_counter() - t0)
+    v = res.evaluation.speed
+    print(f'ours (exact gradients, {res.seeds} seeds + polish): wall {min(times):.2f} s (best of 3; all '
+          f'{", ".join(f"{t:.2f}" for t in times)}), {res.evaluations} evaluations, {res.iterations} iterations, '
+          f'speed {v:.7f} BL/s, period {res.period:.4f} s')
+    t_single = time.perf_counter()
+    one = optimize_gait(sw, 'speed', seeds=_passive_seeds(sw, 4, 2.0, 'speed')[:1])
+    t_single = time.perf_counter() - t_single
+    print(f'ours, single seed (same seed as baseline): wall {t_single:.2f} s, {one.evaluations} evaluations, '
+          f'speed {one.evaluation.speed:.7f}')
+    wall, calls, nit, vb, msg = baseline(sw)
+    print(f'baseline SLSQP + finite differences, same seed: wall {wall:.2f} s, {calls} evaluations, {nit} '
+          f'iterations, speed {vb:.7f} ({msg})')
+    rng = np.random.default_rng(7)
+    Tc = corner_period(sw)
+    seeds = []
+    for _ in range(10):
+        c = np.zeros(9)
+        c[1:] = rng.normal(scale=0.4, size=8)
+        c[2] += 1.0
+        seeds.append((c, Tc * np.exp(rng.uniform(np.log(0.2), np.log(2.0)))))
+    t0 = time.perf_counter()
+    ref = optimize_gait(sw, 'speed', seeds=seeds)
+    vr = max(ref.evaluation.speed, v)
+    print(f'multistart reference (10 random seeds): speed {ref.evaluation.speed:.7f} in {time.perf_counter() - t0:.1f} s')
+    gap = (vr - v) / vr
+    print(f'default optimum vs reference: {100 * gap:.3f} % below (goal within 0.5 %): {"OK" if gap <= 0.005 else "FAIL"}')
+    print(f'speed-up vs baseline: {wall / min(times):.1f}x wall (single seed: {wall / t_single:.1f}x)')
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,45 @@
+"""Physics core speed: A and M on a 101x101 grid; one passive `evaluate`.
+
+Prints figures (run: ./run env python bench/bench_physics.py).  Goals (issue 2):
+>= 1e5 shapes/s for A and M; <= 20 ms for one passive evaluate (limit cycle + exact
+displacement + energy).
+"""
+import os
+import time
+
+import passive_swimmer_ros  # noqa: F401  (single-threaded BLAS before numpy)
+import numpy as np
+
+from passive_swimmer_ros.physics import evaluate_gait, make_swimmer
+
+
+def best_of(fn, repeat=7, number=5):
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        for _ in range(number):
+            fn()
+        times.append((time.perf_counter() - t0) / number)
+    return min(times), float(np.median(times))
+
+
+def main():
+    print(f'machine: {os.cpu_count()} cores; numpy {np.__version__}')
+    g = np.linspace(-2.5, 2.5, 101)
+    r = np.stack(np.meshgrid(g, g, indexing='ij'), -1)
+    for kind in ('purcell', 'tlink'):
+        sw = make_swimmer(kind)
+        best, med = best_of(lambda: sw.local(r))
+        print(f'{kind:8s} A and M on 101x101 grid: {best * 1e3:7.2f} ms  -> {r[..., 0].size / best:,.0f} shapes/s '
+              f'(median {r[..., 0].size / med:,.0f}; goal >= 100,000)')
+        best, med = best_of(lambda: sw.local(r, derivatives=True))
+        print(f'{kind:8s} A, M and shape derivatives:   {best * 1e3:7.2f} ms  -> {r[..., 0].size / best:,.0f} shapes/s')
+    for kind, c, T in (('purcell', [0, 0.3, 1.8, 0.1, 0.2], 1.6), ('tlink', [0, 1.2, 1.5], 0.6)):
+        sw = make_swimmer(kind)
+        for n in (64, 128):
+            best, med = best_of(lambda: evaluate_gait(sw, c, T, waypoints=n), repeat=9, number=3)
+            print(f'{kind:8s} passive evaluate, {n:3d} waypoints: {best * 1e3:6.2f} ms (median {med * 1e3:6.2f} ms; goal <= 20 ms)')
+
+
+if __name__ == '__main__':
+    main()
