@@ -85,6 +85,10 @@ def _flatten(d: dict, prefix: str = '') -> dict:
 
 
 def _kv_value(v) -> str:
+    if hasattr(v, 'item') and getattr(v, 'ndim', 1) == 0:   # numpy scalar
+        v = v.item()
+    if isinstance(v, bool):
+        return 'true' if v else 'false'
     if isinstance(v, float):
         return repr(v)
     if isinstance(v, str):
@@ -133,10 +137,19 @@ def coefficients_message(alpha1, alpha2, period, joint_names) -> Float64MultiArr
     return msg
 
 
+def optimizer_params_error(values: dict) -> str | None:
+    """Cross-parameter checks: the swimmer model and waypoints >= 4 fourier_order + 4."""
+    need = 4 * values['fourier_order'] + 4
+    if values['waypoints'] < need:
+        return (f"waypoints must be >= 4 fourier_order + 4 = {need} for fourier_order "
+                f"{values['fourier_order']} (got {values['waypoints']})")
+    return model_error(values)
+
+
 class GaitOptimizerNode(Node):
     def __init__(self, node_name: str = NODE_NAME, **kwargs):
         super().__init__(node_name, **kwargs)
-        self.params = ParameterSet(self, OPTIMIZER_PARAMS, cross_check=model_error)
+        self.params = ParameterSet(self, OPTIMIZER_PARAMS, cross_check=optimizer_params_error)
         self._services_group = ReentrantCallbackGroup()
         self._lock = threading.Lock()
         self._stop = threading.Event()
@@ -146,9 +159,9 @@ class GaitOptimizerNode(Node):
         self.pub_coeffs = self.create_publisher(Float64MultiArray, '~/fourier_coefficients', LATCHED_QOS)
         self.pub_summary = self.create_publisher(DiagnosticStatus, '~/summary', LATCHED_QOS)
         self.pub_progress = self.create_publisher(String, '~/progress', STREAM_QOS)
-        self._services = []
+        self._trigger_services = []  # (not self._services: that is rclpy.Node's own list)
         for srv, objective in OBJECTIVES.items():
-            self._services.append(self.create_service(
+            self._trigger_services.append(self.create_service(
                 Trigger, '~/' + srv, self._make_callback(objective),
                 callback_group=self._services_group))
         self.get_logger().info(
@@ -233,8 +246,7 @@ class GaitOptimizerNode(Node):
             return False, msg
         if self._stop.is_set():
             return False, 'cancelled: node shutting down'
-        wall = time.monotonic() - start
-        summary = f'{res.message} ({res.iterations} iterations, {res.evaluations} evaluations, {wall:.2f} s)'
+        summary = str(res.message)
         if not res.success:
             self._publish_summary(objective, params, res, f'failed: {res.message}', ok=False)
             return False, f'failed: {res.message}'
