@@ -203,6 +203,7 @@ def _multistart(problem, seeds, bounds, max_iterations, progress, should_stop, l
 
 
 EFFICIENCY_FIRST_CAP = 2.0      # first period cap, in corner periods
+EFFICIENCY_FIRST_FLOOR = 0.25   # first floor on the rms drive amplitude, x joint_limit
 EFFICIENCY_MAX_CAP = 64.0
 EFFICIENCY_FTOL = 1e-4
 
@@ -233,30 +234,39 @@ def optimize_passive(swimmer, objective='speed', fourier_order=4, joint_limit=2.
             best, best_f, iters, failures = _multistart(problem, seeds, bounds, max_iterations, progress,
                                                         should_stop, objective, iters)
         else:
-            # continuation in the period cap: efficiency creeps up as T -> infinity, so the cap
-            # doubles until one doubling gains less than `efficiency_tolerance` (relative)
-            cap = EFFICIENCY_FIRST_CAP
+            # Efficiency keeps creeping up as the period grows and (Purcell) the gait shrinks: the
+            # paper's "vanishing gains".  Continuation: each stage doubles the period cap and halves
+            # a floor on the drive's rms amplitude; stop when a stage gains less than
+            # `efficiency_tolerance` (relative).  Constraints that stay inactive (T-link: a large
+            # gait is best) do not matter.
+            cap, floor = EFFICIENCY_FIRST_CAP, EFFICIENCY_FIRST_FLOOR * joint_limit
             while True:
                 bounds = [(-joint_limit, joint_limit)] * m + [(lower, np.log(cap * Tc))]
+                problem.amplitude_floor = floor
+                problem._cache_key = None
                 if best is None:
                     start = seeds
                 else:   # warm start, plus a fresh full-amplitude seed at the new cap
                     fresh = np.zeros(m)
                     fresh[2] = seeds[0][0][2]
                     start = [problem.unpack(best), (fresh, cap * Tc)]
-                x, f, iters, fails = _multistart(problem, start, bounds, max_iterations, progress,
-                                                 should_stop, f'{objective} (T <= {cap:g} T_c)', iters,
-                                                 ftol=EFFICIENCY_FTOL)
+                x, f, iters, fails = _multistart(problem, start, bounds, max_iterations, progress, should_stop,
+                                                 f'{objective} (T <= {cap:g} T_c, rms alpha1 >= {floor:.3g})',
+                                                 iters, ftol=EFFICIENCY_FTOL)
                 failures += fails
                 if x is None:
                     break
                 gain = f / best_f - 1 if best is not None else np.inf
-                stages.append({'period_cap_over_corner_period': cap, 'efficiency': f})
+                stages.append({'period_cap_over_corner_period': cap, 'alpha1_rms_floor': floor, 'efficiency': f,
+                               'gain': None if not np.isfinite(gain) else gain})
                 if best is None or f > best_f:
                     best, best_f = x, f
                 if gain < efficiency_tolerance or cap >= EFFICIENCY_MAX_CAP:
                     break
                 cap *= 2
+                floor /= 2
+            problem.amplitude_floor = None
+            problem._cache_key = None
     except OptimizationCancelled:
         return OptimizationResult(False, 'cancelled', objective, iterations=iters,
                                   evaluations=problem.evaluations, wall_time=time.perf_counter() - t0)
@@ -271,10 +281,12 @@ def optimize_passive(swimmer, objective='speed', fourier_order=4, joint_limit=2.
         ev2 = evaluate_gait(swimmer, c, 2 * T, frame=frame, waypoints=max(128, waypoints))
         extra['efficiency_gain_at_double_period'] = ev2.efficiency / ev.efficiency - 1
         extra['continuation'] = stages
+        last = stages[-1] if stages else {}
         extra['stopping_criterion'] = (
-            f'period cap doubled from {EFFICIENCY_FIRST_CAP:g} T_c until one doubling raised the optimal '
-            f'efficiency by less than {efficiency_tolerance:g} (relative) or the cap reached '
-            f'{EFFICIENCY_MAX_CAP:g} T_c; each stage SLSQP with ftol {EFFICIENCY_FTOL:g}')
+            f'continuation: period cap doubled from {EFFICIENCY_FIRST_CAP:g} T_c and rms drive floor halved from '
+            f'{EFFICIENCY_FIRST_FLOOR * joint_limit:g} rad per stage until a stage raised the optimal efficiency by '
+            f'less than {efficiency_tolerance:g} (relative) or the cap reached {EFFICIENCY_MAX_CAP:g} T_c; '
+            f'stopped after {len(stages)} stages (last gain {last.get("gain")}); SLSQP ftol {EFFICIENCY_FTOL:g}')
     wall = time.perf_counter() - t0
     figure = ev.speed if objective == 'speed' else ev.efficiency
     unit = 'body lengths/s' if objective == 'speed' else 'per energy unit'

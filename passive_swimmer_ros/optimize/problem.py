@@ -117,7 +117,7 @@ class GaitProblem:
 
     @property
     def constraint_count(self):
-        return 4 * self.F.shape[0]
+        return 4 * self.F.shape[0] + (getattr(self, 'amplitude_floor', None) is not None)
 
     def constraint_values(self, alpha, dalpha):
         """limit - |alpha| >= 0 at the oversampled phases (2 m rows per joint), with Jacobian rows."""
@@ -139,6 +139,7 @@ class PassiveProblem(GaitProblem):
         self.objective = objective
         self.direction = float(direction)
         self._alpha2_guess = None
+        self.amplitude_floor = None   # optional: rms oscillation of alpha1 >= floor [rad]
 
     @property
     def size(self):
@@ -207,8 +208,15 @@ class PassiveProblem(GaitProblem):
             df = dgx / E - gx * dE / E ** 2
         cv1, cj1 = self.constraint_values(a1, da1)
         cv2, cj2 = self.constraint_values(a2, da2)
+        cons, cons_jac = [cv1, cv2], [cj1, cj2]
+        if self.amplitude_floor is not None:
+            rms = np.sqrt(0.5 * np.sum(c[1:] ** 2))
+            row = np.zeros((1, P))
+            row[0, 1:-1] = 0.5 * c[1:] / max(rms, 1e-12)
+            cons.append([rms - self.amplitude_floor])
+            cons_jac.append(row)
         out = {'ok': True, 'f': f, 'df': df, 'g': g, 'dg': dg, 'E': E, 'T': T, 'c': c,
-               'cons': np.concatenate([cv1, cv2]), 'cons_jac': np.concatenate([cj1, cj2]),
+               'cons': np.concatenate(cons), 'cons_jac': np.concatenate(cons_jac),
                'alpha2': a2}
         self._cache_key, self._cache = key, out
         return out
