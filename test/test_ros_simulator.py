@@ -1,0 +1,364 @@
+"""swimmer_simulator: the integrator against the physics, then the node through its topics."""
+from __future__ import annotations
+
+import signal
+import time
+
+import numpy as np
+import pytest
+
+from ros_helpers import NodeProcess, RosClient, assert_clean_exit, new_domain
+
+from passive_swimmer_ros.nodes import swimmer_simulator as S
+from passive_swimmer_ros.physics import evaluate_gait, fourier, make_frame, make_swimmer, simulate_transient
+
+MODULE = 'passive_swimmer_ros.nodes.swimmer_simulator'
+DRIVE = np.array([0.0, 1.0, 0.0, 0.0, 0.2])    # alpha1 = cos(2 pi t/T) + 0.2 sin(4 pi t/T)
+PERIOD = 4.0
+
+
+def samples(coeffs=DRIVE, period=PERIOD, n=100, endpoint=True):
+    k = np.arange(n + 1 if endpoint else n)
+    t = k * period / n
+    a, _ = fourier.evaluate_at(coeffs, k / n)
+    return t, a
+
+
+def trajectory(coeffs=DRIVE, period=PERIOD, n=100, names=('alpha1', 'alpha2')):
+    from builtin_interfaces.msg import Duration
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+    t, a = samples(coeffs, period, n)
+    msg = JointTrajectory()
+    msg.joint_names = list(names)
+    for tk, ak in zip(t, a):
+        ns = int(round(tk * 1e9))
+        msg.points.append(JointTrajectoryPoint(positions=[float(ak)] + [0.0] * (len(names) - 1),
+                                               time_from_start=Duration(sec=ns // 10 ** 9, nanosec=ns % 10 ** 9)))
+    return msg
+
+
+def values(status) -> dict:
+    return {kv.key: kv.value for kv in status.values}
+
+
+def latest(statuses) -> dict:
+    """Status messages may arrive out of order (latched history vs live): take the newest."""
+    return max((values(s) for s in statuses), key=lambda v: int(v['sequence']))
+
+
+# ------------------------------------------------------------------ gait validation (no ROS)
+
+def test_gait_validation_accepts_periodic_gaits_and_explains_rejections():
+    t, a = samples()
+    g = S.gait_from_samples(['alpha1', 'alpha2'], t, np.stack([a, 0 * a], 1))
+    assert g.kind == 'fourier' and g.period == pytest.approx(PERIOD) and g.ignored == ('alpha2',)
+    assert np.allclose(g.coefficients, DRIVE, atol=1e-12)
+    t2, a2 = samples(endpoint=False)          # uniformly sampled without the endpoint
+    g2 = S.gait_from_samples(['alpha1'], t2, a2[:, None])
+    assert g2.period == pytest.approx(PERIOD) and np.allclose(g2.coefficients, DRIVE, atol=1e-12)
+    tn = PERIOD * np.sort(np.r_[0.0, np.random.default_rng(1).uniform(0, 1, 60), 1.0])
+    an, _ = fourier.evaluate_at(DRIVE, tn / PERIOD)
+    g3 = S.gait_from_samples(['alpha1'], tn, an[:, None])   # non-uniform: periodic spline
+    assert g3.kind == 'spline'
+    tt = np.linspace(0, PERIOD, 333)
+    assert np.max(np.abs(g3(tt)[0] - fourier.evaluate_at(DRIVE, tt / PERIOD)[0])) < 1e-3
+
+    bad = [
+        (['a', 'b'], t, np.stack([a, a], 1), 'joint names'),
+        (['alpha2'], t, a[:, None], 'joint names'),
+        (['alpha1', 'alpha1'], t, np.stack([a, a], 1), 'duplicate'),
+        (['alpha1'], [], np.zeros((0, 1)), 'at least 4 points'),
+        (['alpha1'], t[:3], a[:3, None], 'at least 4 points'),
+        (['alpha1'], np.r_[t[:10], t[9], t[11:]], a[:, None], 'increase strictly'),
+        (['alpha1'], t, np.linspace(0, 1, t.size)[:, None], 'not periodic'),
+        (['alpha1', 'alpha2'], t, a[:, None], 'positions'),
+        (['alpha1'], t, np.r_[a[:5], np.nan, a[6:]][:, None], 'finite'),
+        (['alpha1'], t, np.zeros((t.size, 1)), 'does not move'),
+    ]
+    for names, tt_, pos, word in bad:
+        with pytest.raises(S.GaitError, match=word):
+            S.gait_from_samples(names, tt_, pos)
+
+
+def test_drive_blend_is_continuous_and_smooth():
+    t, a = samples()
+    gA = S.gait_from_samples(['alpha1'], t, a[:, None])
+    tB, aB = samples(np.array([0.3, 0.5, 0.4]), 3.0)
+    gB = S.gait_from_samples(['alpha1'], tB, aB[:, None])
+    old = S.Drive(gA, 0.0)
+    new = S.Drive(gB, 2.7, previous=old, transition=1.0)
+    for tc in (2.7, 3.7):
+        e = 1e-7
+        (a0, d0), (a1, d1) = new(np.array([tc - e])), new(np.array([tc + e]))
+        assert abs(a1 - a0) < 1e-6 and abs(d1 - d0) < 1e-5
+    assert np.allclose(new(np.array([2.7]))[0], old(np.array([2.7]))[0])
+    assert np.allclose(new(np.array([5.0]))[0], gB(np.array([5.0 - 2.7]))[0])
+
+
+# ------------------------------------------------------------------ integrator (no ROS)
+
+def test_collocation_matches_dop853_and_the_exact_limit_cycle():
+    sw = make_swimmer('purcell')
+    t, a = samples()
+    g = S.gait_from_samples(['alpha1'], t, a[:, None])
+    ts = np.linspace(0, 2 * PERIOD, 81)
+    res = {}
+    for integ in ('collocation', 'dop853'):
+        sim = S.SwimmerSim(sw, pose=(0.1, -0.2, 0.3), alpha2=0.4, integrator=integ, tolerance=1e-9)
+        sim.start(S.Drive(g, 0.0), 0.0)
+        res[integ] = sim.state(ts)
+    assert np.max(np.abs(res['collocation'] - res['dop853'])) < 1e-7
+    tr, _, a2 = simulate_transient(sw, DRIVE, PERIOD, cycles=2, alpha2_0=0.4, rtol=1e-11, atol=1e-13,
+                                   points_per_cycle=40)
+    assert np.max(np.abs(np.interp(ts, tr, a2) - res['collocation'][:, 0])) < 1e-8
+    # the right-hand side is the physics' passive ODE
+    sim = S.SwimmerSim(sw, alpha2=0.4)
+    sim.start(S.Drive(g, 0.0), 0.0)
+    out = sim.outputs(np.array([0.37, 1.9]))
+    a1, a1d = out['alpha'][:, 0], out['alpha_dot'][:, 0]
+    assert np.allclose(out['alpha_dot'][:, 1], sw.passive_alpha2_rate(a1, a1d, out['alpha'][:, 1]), rtol=1e-12)
+    assert np.allclose(out['xi'], sw.body_velocity(out['alpha'], out['alpha_dot']), rtol=1e-12)
+    assert np.allclose(out['tau'][:, 0], sw.torques(out['alpha'], out['alpha_dot'])[:, 0], rtol=1e-12)
+    assert np.allclose(out['tau'][:, 1], -sw.stiffness * out['alpha'][:, 1])
+
+
+@pytest.mark.parametrize('kind', ['purcell', 'tlink'])
+def test_cycle_displacement_equals_evaluate_gait(kind):
+    sw = make_swimmer(kind, stiffness=0.02)
+    t, a = samples()
+    g = S.gait_from_samples(['alpha1'], t, a[:, None])
+    sim = S.SwimmerSim(sw)
+    sim.start(S.Drive(g, 0.0), 0.0)
+    y = sim.state(np.array([4 * PERIOD, 5 * PERIOD]))
+    d = S.se2_between(y[0, 1:4], y[1, 1:4])
+    ev = evaluate_gait(sw, DRIVE, PERIOD, frame='middle')
+    assert np.allclose(d, ev.displacement_middle, atol=1e-9 * max(1, np.abs(ev.displacement_middle).max()))
+    assert y[1, 4] - y[0, 4] == pytest.approx(ev.energy_driven_joint, rel=1e-7)
+
+
+def test_cdr_batch_round_trips():
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+
+    from passive_swimmer_ros.nodes.common import CdrBatch, stamp_parts
+    js = JointState(name=['alpha1', 'alpha2'], position=[0.0, 0.0], velocity=[0.0, 0.0], effort=[0.0, 0.0])
+    slots = {'sec': ('header.stamp.sec', 'i4'), 'nsec': ('header.stamp.nanosec', 'u4'),
+             'p0': ('position[0]', 'f8'), 'p1': ('position[1]', 'f8'), 'e1': ('effort[1]', 'f8')}
+    b = CdrBatch(js, slots)
+    rng = np.random.default_rng(3)
+    sec, nsec = stamp_parts(np.array([0, 1_500_000_000, 12_345_678_901]))
+    p0, p1, e1 = rng.normal(size=(3, 3))
+    rows = b.fill(3, sec=sec, nsec=nsec, p0=p0, p1=p1, e1=e1)
+    for i in range(3):
+        m = deserialize_message(rows[i].tobytes(), JointState)
+        assert (m.header.stamp.sec, m.header.stamp.nanosec) == (int(sec[i]), int(nsec[i]))
+        assert m.position.tolist() == [p0[i], p1[i]] and m.effort[1] == e1[i] and m.name == ['alpha1', 'alpha2']
+
+
+# ------------------------------------------------------------------ the node through its topics
+
+@pytest.mark.ros
+def test_topics_and_mean_speed_match_the_prediction_within_one_percent():
+    from diagnostic_msgs.msg import DiagnosticStatus
+    from geometry_msgs.msg import PoseStamped
+    from nav_msgs.msg import Odometry
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import JointTrajectory
+    from visualization_msgs.msg import MarkerArray
+
+    from passive_swimmer_ros.nodes.common import LATCHED_QOS
+    domain = new_domain()
+    cycles = 5
+    proc = NodeProcess.module(MODULE, domain, ros_args=[
+        '-p', 'real_time_factor:=20.0', '-p', f'max_cycles:={cycles}', '-p', 'publish_clock:=true',
+        '-p', 'initial_pose:=[1.0, 2.0, 0.5]', '-p', 'frame:=middle'])
+    try:
+        with RosClient(domain) as cl:
+            js = cl.collect(JointState, 'joint_states')
+            pose = cl.collect(PoseStamped, 'pose')
+            odom = cl.collect(Odometry, 'odom')
+            markers = cl.collect(MarkerArray, 'markers')
+            clock = cl.collect(Clock, '/clock')
+            status = cl.collect(DiagnosticStatus, '/swimmer_simulator/status', latched=True)
+            pub = cl.node.create_publisher(JointTrajectory, 'gait', LATCHED_QOS)
+            cl.spin_until(lambda: status and pub.get_subscription_count() > 0, 20, 'simulator up', proc)
+            pub.publish(trajectory())
+            n_out = int(round(cycles * PERIOD * 100)) + 1
+            cl.spin_until(lambda: status and latest(status)['state'] == 'finished' and 'predicted_speed'
+                          in latest(status) and len(js) >= n_out and len(pose) >= n_out, 30,
+                          'five cycles', proc)
+            cl.spin_for(0.3)
+            st = latest(status)
+    finally:
+        rc = proc.stop()
+    assert_clean_exit(proc, rc)
+
+    assert len(js) == len(pose) == len(odom) == n_out == len(clock)      # nothing lost, nothing extra
+    stamp = lambda m: m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec  # noqa: E731
+    t = np.array([stamp(m) for m in js])
+    assert np.allclose(t, np.arange(n_out) / 100.0, atol=1e-9)           # sim time from 0 (publish_clock)
+    assert np.allclose([c.clock.sec + 1e-9 * c.clock.nanosec for c in clock], t, atol=1e-9)
+    assert js[0].name == ['alpha1', 'alpha2']
+    q = np.array([m.position for m in js])
+    qd = np.array([m.velocity for m in js])
+    eff = np.array([m.effort for m in js])
+    sw = make_swimmer('purcell')
+    a1, da1 = fourier.evaluate_at(DRIVE, t / PERIOD)
+    assert np.allclose(q[:, 0], a1, atol=1e-12) and np.allclose(qd[:, 0], da1 / PERIOD, atol=1e-12)
+    assert q[0, 1] == 0.0                                                 # initial_shape alpha2
+    assert np.allclose(eff[:, 1], -0.01 * q[:, 1])                        # spring torque
+    assert np.allclose(eff[:, 0], sw.torques(q, qd)[:, 0], rtol=1e-9, atol=1e-15)
+    P = np.array([[m.pose.position.x, m.pose.position.y, 2 * np.arctan2(m.pose.orientation.z, m.pose.orientation.w)]
+                  for m in pose])
+    assert pose[0].header.frame_id == 'world' and odom[0].child_frame_id == 'middle_link'
+    assert np.allclose(P[0], [1.0, 2.0, 0.5])
+    tw = np.array([[m.twist.twist.linear.x, m.twist.twist.linear.y, m.twist.twist.angular.z] for m in odom])
+    assert np.allclose(tw, sw.body_velocity(q, qd), rtol=1e-9, atol=1e-15)
+    # markers: 10 Hz, three links at the physics' link poses
+    assert len(markers) == cycles * PERIOD * 10 + 1
+    m0 = markers[10]
+    assert [m.id for m in m0.markers] == [0, 1, 2] and m0.markers[0].header.frame_id == 'world'
+    k = int(round(stamp(m0.markers[0]) * 100))
+    links = S.se2_compose(P[k], sw.link_poses(q[k]))
+    got = np.array([[m.pose.position.x, m.pose.position.y] for m in m0.markers])
+    assert np.allclose(got, links[:, :2], atol=1e-12)
+
+    # mean speed over whole cycles after the first, from the pose topic, vs the physics
+    ev_mid = evaluate_gait(sw, DRIVE, PERIOD, frame='middle')
+    ev_com = evaluate_gait(sw, DRIVE, PERIOD, frame='com-mean')
+    frame = make_frame(sw, 'com-mean')
+    speeds_mid, speeds_com = [], []
+    for n in range(1, cycles):
+        i0, i1 = int(round(n * PERIOD * 100)), int(round((n + 1) * PERIOD * 100))
+        d = S.se2_between(P[i0], P[i1])
+        speeds_mid.append(np.hypot(d[0], d[1]) / PERIOD)
+        g0 = S.se2_compose(P[i0], frame.offset(q[i0])[0])
+        g1 = S.se2_compose(P[i1], frame.offset(q[i1])[0])
+        dc = S.se2_between(g0, g1)
+        speeds_com.append(np.hypot(dc[0], dc[1]) / PERIOD)
+    assert abs(np.mean(speeds_mid) / ev_mid.speed - 1) < 0.01
+    assert abs(np.mean(speeds_com) / ev_com.speed - 1) < 0.01
+    assert abs(speeds_mid[-1] / ev_mid.speed - 1) < 1e-6                 # limit cycle reached
+    # the node's own per-cycle report agrees
+    assert int(st['cycles_completed']) == cycles
+    assert abs(float(st['speed_error_percent'])) < 1.0
+    assert float(st['mean_speed']) == pytest.approx(np.mean(speeds_mid), rel=1e-9)
+    assert float(st['predicted_speed']) == pytest.approx(ev_mid.speed, rel=1e-9)
+
+
+@pytest.mark.ros
+def test_bad_gaits_are_rejected_and_the_previous_gait_keeps_running():
+    from diagnostic_msgs.msg import DiagnosticStatus
+    from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import JointTrajectory
+
+    from passive_swimmer_ros.nodes.common import LATCHED_QOS
+    domain = new_domain()
+    proc = NodeProcess.module(MODULE, domain, ros_args=['-p', 'real_time_factor:=4.0', '-p', 'publish_clock:=true',
+                                                        '-p', 'transition_time:=0.5'])
+    try:
+        with RosClient(domain) as cl:
+            status = cl.collect(DiagnosticStatus, '/swimmer_simulator/status', latched=True)
+            js = cl.collect(JointState, 'joint_states')
+            pub = cl.node.create_publisher(JointTrajectory, 'gait', LATCHED_QOS)
+            cl.spin_until(lambda: pub.get_subscription_count() > 0, 20, 'simulator subscribed', proc)
+            pub.publish(trajectory())
+            cl.spin_until(lambda: status and latest(status)['state'] == 'running', 10, 'running', proc)
+            empty = JointTrajectory(joint_names=['alpha1'])
+            wrong = trajectory(names=('a', 'b'))
+            ramp = trajectory()
+            for i, p in enumerate(ramp.points):
+                p.positions = [0.01 * i, 0.0]
+            back = trajectory()
+            back.points[5].time_from_start = back.points[3].time_from_start
+            for bad in (empty, wrong, ramp, back):
+                pub.publish(bad)
+                cl.spin_for(0.3)
+            cl.spin_for(0.5)
+            st = latest(status)
+            assert st['state'] == 'running' and float(st['gait_period']) == PERIOD
+            log = proc.output()
+            for word in ('at least 4 points', 'joint names', 'not periodic', 'increase strictly'):
+                assert word in log, word
+            assert log.count('gait rejected') == 4
+            # a good new gait is blended in smoothly
+            n_before = len(js)
+            pub.publish(trajectory(np.array([0.2, 0.6, 0.3]), 3.0))
+            cl.spin_until(lambda: float(latest(status).get('gait_period', 0)) == 3.0, 10, 'new gait', proc)
+            cl.spin_for(1.0)
+            assert proc.alive()
+    finally:
+        rc = proc.stop(signal.SIGTERM)
+    assert_clean_exit(proc, rc)
+    q = np.array([m.position[0] for m in js])
+    t = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in js])
+    assert np.all(np.diff(t) > 0)
+    assert np.max(np.abs(np.diff(q))) < 0.05, 'alpha1 continuous across the gait change'
+    assert len(js) > n_before
+
+
+@pytest.mark.ros
+def test_real_time_rate_and_external_clock():
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import JointTrajectory
+
+    from passive_swimmer_ros.nodes.common import LATCHED_QOS, STREAM_QOS
+    domain = new_domain()
+    proc = NodeProcess.module(MODULE, domain)                              # real time, 100 Hz
+    ext = NodeProcess.module(MODULE, domain, ros_args=['-r', '__node:=follower', '-r', 'joint_states:=follower/js',
+                                                       '-p', 'use_sim_time:=true', '-p', 'real_time_factor:=0.0'])
+    try:
+        with RosClient(domain) as cl:
+            js = cl.collect(JointState, 'joint_states')
+            fjs = cl.collect(JointState, 'follower/js')
+            pub = cl.node.create_publisher(JointTrajectory, 'gait', LATCHED_QOS)
+            clk = cl.node.create_publisher(Clock, '/clock', STREAM_QOS)
+            cl.spin_until(lambda: pub.get_subscription_count() >= 2, 20, 'both subscribed', proc)
+            clk.publish(Clock(clock=_time(100.0)))
+            cl.spin_for(0.5)
+            pub.publish(trajectory())
+            cl.spin_until(lambda: len(js) > 5, 10, 'real-time output', proc)
+            t0, n0 = time.monotonic(), len(js)
+            for k in range(1, 11):            # the follower advances with /clock only
+                clk.publish(Clock(clock=_time(100.0 + 0.05 * k)))
+                cl.spin_for(0.1)
+            wall, n = time.monotonic() - t0, len(js) - n0
+            cl.spin_for(0.3)
+    finally:
+        rcs = [p.stop() for p in (proc, ext)]
+    for p, rc in zip((proc, ext), rcs):
+        assert_clean_exit(p, rc)
+    rate = n / wall
+    assert 80 < rate < 120, f'{rate:.1f} Hz'
+    st = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in js])
+    assert np.allclose(np.diff(st), 0.01, atol=1e-6)
+    assert abs(st[-1] - time.time()) < 5.0        # real-time stamps are wall-clock ROS time
+    ft = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in fjs])
+    assert fjs, ext.output()
+    assert ft[0] >= 100.0 - 1e-9 and ft[-1] <= 100.5 + 1e-6 and ft[-1] >= 100.4
+    assert np.allclose(np.diff(ft), 0.01, atol=1e-6)
+
+
+def _time(t):
+    from builtin_interfaces.msg import Time
+    ns = int(round(t * 1e9))
+    return Time(sec=ns // 10 ** 9, nanosec=ns % 10 ** 9)
+
+
+@pytest.mark.ros
+def test_ctrl_c_while_simulating_flat_out_exits_cleanly():
+    from trajectory_msgs.msg import JointTrajectory
+
+    from passive_swimmer_ros.nodes.common import LATCHED_QOS
+    domain = new_domain()
+    proc = NodeProcess.module(MODULE, domain, ros_args=['-p', 'real_time_factor:=0.0'])
+    with RosClient(domain) as cl:
+        pub = cl.node.create_publisher(JointTrajectory, 'gait', LATCHED_QOS)
+        cl.spin_until(lambda: pub.get_subscription_count() > 0, 20, 'simulator subscribed', proc)
+        pub.publish(trajectory())
+        cl.spin_until(lambda: 'gait accepted' in proc.output(), 10, 'gait accepted', proc)
+        cl.spin_for(0.5)
+    rc = proc.stop(signal.SIGINT, timeout=10)
+    assert_clean_exit(proc, rc)
