@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -153,7 +153,7 @@ def gait_point(swimmer, alpha1_coefficients, period, frame='com-mean', waypoints
     try:
         ev = evaluate_gait(swimmer, alpha1_coefficients, T, alpha2_coefficients=alpha2_coefficients,
                            frame=frame, waypoints=waypoints)
-    except LimitCycleError as exc:
+    except (LimitCycleError, ValueError) as exc:   # recorded per point ('failures'), never fatal
         nan = float('nan')
         return {'period': T, 'frequency': 1 / T, 'g_x': nan, 'g_theta': nan, 'energy': nan,
                 'average_power': nan, 'path_length': nan, 'area': nan, 'ccf_integral_x': nan,
@@ -234,6 +234,19 @@ def monotonic_increasing(values, rtol=1e-9) -> bool:
     return bool(v.size >= 2 and np.all(np.diff(v) > -rtol * np.max(np.abs(v))))
 
 
+def trend(values) -> str:
+    """'increasing' | 'decreasing' | 'peaked' (one interior maximum) | 'non-monotonic'."""
+    v = _finite(values)
+    if monotonic_increasing(v):
+        return 'increasing'
+    if monotonic_increasing(-v):
+        return 'decreasing'
+    i = int(np.argmax(v))
+    if monotonic_increasing(v[:i + 1]) and monotonic_increasing(-v[i:]):
+        return 'peaked'
+    return 'non-monotonic'
+
+
 def interior_maximum(values, drop=0.01):
     """(is the maximum interior with both ends at least `drop` (relative) below it, index of max)."""
     v = np.asarray(values, float)
@@ -251,12 +264,15 @@ def sweep_claims(sweeps: dict, scale_sweeps: dict) -> dict:
     ok, i = interior_maximum(s['speed_exact'])
     v = np.asarray(s['speed_exact'])
     out['optimal_speed_drive'] = {
-        'speed_not_monotonic_in_frequency': ok and not monotonic_increasing(v),
+        'speed_not_monotonic_in_frequency': not monotonic_increasing(v),
+        'interior_peak_with_1pct_drop_both_sides': ok,
         'peak_frequency': s['frequency'][i], 'peak_speed': float(v[i]),
         'speed_at_highest_frequency': float(v[-1]), 'speed_at_lowest_frequency': float(v[0]),
         'drop_from_peak_at_highest_frequency': float(1 - v[-1] / v[i]),
         'constant_ccf_speed_monotonic_in_frequency': monotonic_increasing(s['speed_constant_ccf']),
         'ccf_integral_speed_monotonic_in_frequency': monotonic_increasing(s['speed_ccf_integral']),
+        'speed_trend_exact': trend(v), 'speed_trend_ccf_integral': trend(s['speed_ccf_integral']),
+        'speed_trend_constant_ccf': trend(s['speed_constant_ccf']),
     }
     s = sweeps['unit_sinusoid']
     out['unit_sinusoid'] = {
@@ -269,6 +285,8 @@ def sweep_claims(sweeps: dict, scale_sweeps: dict) -> dict:
     out['optimal_efficiency_drive'] = {
         'efficiency_max_at_lowest_frequency': bool(np.nanargmax(e) == 0),
         'efficiency_monotonic_decreasing_in_frequency': monotonic_increasing(e[::-1]),
+        'efficiency_trend_exact': trend(e), 'efficiency_trend_constant_ccf': trend(s['efficiency_constant_ccf']),
+        'relative_drop_from_max_at_lowest_frequency': float(1 - e[0] / np.nanmax(e)),
         'efficiency_at_lowest_frequency': float(e[0]),
         'constant_ccf_efficiency_at_lowest_frequency': float(s['efficiency_constant_ccf'][0]),
         'ccf_integral_efficiency_at_lowest_frequency': float(s['efficiency_ccf_integral'][0]),
@@ -282,9 +300,10 @@ def sweep_claims(sweeps: dict, scale_sweeps: dict) -> dict:
             'ccf_integral_closer_than_constant_ccf_at_scale_1': bool(ei < ec),
             'exact_speed_monotonic_in_scale': monotonic_increasing(sw['speed_exact']),
             'constant_ccf_speed_monotonic_in_scale': monotonic_increasing(sw['speed_constant_ccf']),
-            'exact_efficiency_monotonic_in_scale': monotonic_increasing(sw['efficiency_exact']),
-            'constant_ccf_efficiency_monotonic_in_scale': monotonic_increasing(sw['efficiency_constant_ccf']),
         }
+        for q in ('speed', 'efficiency'):
+            for m in ('exact', 'ccf_integral', 'constant_ccf'):
+                out[f'scaled_{name}'][f'{q}_trend_{m}'] = trend(sw[f'{q}_{m}'])
     return out
 
 
@@ -583,6 +602,9 @@ def analyze_swimmer(study: Study, kind: str, sections=('tables', 'sweeps', 'freq
         amax = max(float(np.max(np.abs(np.asarray(optima[k]['_alpha1'] + optima[k]['_alpha2']))))
                    for k in optima)
         extent = round(max(2.2, 1.1 * amax, 1.1 * o.joint_limit), 2)
+        if o.frame == 'min-perturbation':
+            from ..physics.frames import MIN_PERTURBATION_EXTENT
+            extent = min(extent, MIN_PERTURBATION_EXTENT)
         out['ccf_map'] = _ccf_map(study, kind, extent)
     return out
 

@@ -56,7 +56,7 @@ def _arrow(ax, a1, a2, color, j=None, zorder=6):
     j = n // 8 if j is None else j
     k = (j + max(1, n // 40)) % n
     ax.annotate('', xy=(a1[k], a2[k]), xytext=(a1[j], a2[j]), zorder=zorder,
-                arrowprops=dict(arrowstyle='-|>', color=color, lw=1.5, mutation_scale=16))
+                arrowprops=dict(arrowstyle='-|>', color=color, lw=1.5, mutation_scale=18))
 
 
 def _ccf_background(ax, grid, D, vmax, cmap='PuOr_r'):
@@ -87,7 +87,7 @@ def figure_ccf_gaits(d, path):
                 color='k', lw=1.6, zorder=3)
         _arrow(ax, np.asarray(fa['_alpha1']), np.asarray(fa['_alpha2']), 'k')
         _power_line(ax, a1, a2, o['_power_actuator'])
-        _arrow(ax, a1, a2, PASSIVE)
+        _arrow(ax, a1, a2, 'darkred', j=int(np.argmin(np.abs(o['_power_actuator']))))
         ax.set_xlim(g[0], g[-1])
         ax.set_ylim(g[0], g[-1])
         ax.set_xlabel(r'$\alpha_1$ (driven joint) [rad]')
@@ -102,20 +102,20 @@ def figure_ccf_gaits(d, path):
         span = max(np.ptp(a1), np.ptp(a2))
         if span < 0.1 * (g[-1] - g[0]):
             # the passive optimum is tiny: zoomed inset around it
-            ins = ax.inset_axes([0.03, 0.62, 0.34, 0.34])
+            ins = ax.inset_axes([0.02, 0.70, 0.28, 0.28])
             c1, c2 = 0.5 * (a1.max() + a1.min()), 0.5 * (a2.max() + a2.min())
             h = 0.65 * max(span, 1e-12)
             ins.set_facecolor(im.cmap(im.norm(float(np.interp(0, g, D[:, len(g) // 2])))))
             _power_line(ins, a1, a2, o['_power_actuator'], wmin=0.5, wmax=3.5)
-            _arrow(ins, a1, a2, PASSIVE)
+            _arrow(ins, a1, a2, 'darkred')
             ins.set_xlim(c1 - h, c1 + h)
             ins.set_ylim(c2 - h, c2 + h)
             ins.set_aspect('equal')
-            ins.tick_params(labelsize=6)
-            ins.set_title(f'passive gait, zoom ×{(g[-1] - g[0]) / (2 * h):.0f}', fontsize=7, pad=2)
-            ins.ticklabel_format(style='sci', scilimits=(-2, 2))
-            ins.xaxis.get_offset_text().set_fontsize(6)
-            ins.yaxis.get_offset_text().set_fontsize(6)
+            ins.set_xticks([])
+            ins.set_yticks([])
+            ins.text(0.5, 0.03, f'passive gait, zoom ×{(g[-1] - g[0]) / (2 * h):.0f}\n'
+                     f'|α₁| ≤ {np.abs(a1).max():.2g}, |α₂| ≤ {np.abs(a2).max():.2g} rad',
+                     transform=ins.transAxes, ha='center', va='bottom', fontsize=7)
     cb = fig.colorbar(im, cax=cax)
     cb.set_label(r'$D(-A)_x$, ' + d['frame'] + ' frame [body lengths / rad$^2$]')
     handles = [Line2D([], [], color=PASSIVE, lw=4, label='passive optimum (line width ∝ |actuator power α̇₁τ₁|)'),
@@ -140,20 +140,22 @@ def figure_power(d, path):
         tau = np.append(o['_tau'], 1.0)
         close = lambda v: np.append(v, v[0])  # noqa: E731
         ax = fig.add_subplot(gs[0, col])
-        ax.plot(tau, close(o['_power_actuator']), color=PASSIVE, lw=2, label=r'passive: actuator power $\dot\alpha_1\tau_1$')
+        ax.plot(tau, close(o['_power_actuator']), color=PASSIVE, lw=2, label=r'passive, actuator $\dot\alpha_1\tau_1$')
         ax.plot(tau, close(o['_power_dissipated']), color=PASSIVE, lw=1.2, ls='--',
-                label=r'passive: power dissipated $\dot r^T M \dot r$')
-        ax.axhline(o['average_power'], color=PASSIVE, lw=0.8, ls=':', label=f"passive average {o['average_power']:.3g}")
+                label=r'passive, dissipated $\dot r^T M \dot r$')
+        ax.axhline(o['average_power'], color=PASSIVE, lw=0.8, ls=':', label=f"passive, mean {o['average_power']:.3g}")
         fa = fa_rows.get(f'passive {objective} optimum')
         if fa is not None:
             ax.axhline(fa['average_power'], color='k', lw=1.6,
-                       label=f"fully actuated optimum, same speed: constant {fa['average_power']:.3g}")
+                       label=f"fully actuated, same speed: {fa['average_power']:.3g}")
         ax.axhline(0, color='0.6', lw=0.6)
         ax.set_xlim(0, 1)
         ax.set_xlabel('phase t / T')
         ax.set_ylabel('power [energy units / s]')
         ax.set_title(f"{label}: T = {o['period']:.3g} s, speed {o['forward_speed']:.3g} L/s", fontsize=10)
-        ax.legend(fontsize=8, loc='best')
+        lo, hi = ax.get_ylim()
+        ax.set_ylim(lo, hi + 0.55 * (hi - lo))
+        ax.legend(fontsize=8, loc='upper center', ncol=2)
         ax.ticklabel_format(axis='y', style='sci', scilimits=(-3, 3))
         ax2 = fig.add_subplot(gs[1, col])
         ax2.plot(tau, close(o['_alpha1']), color='k', lw=1.5, label=r'$\alpha_1$ (driven)')
@@ -161,7 +163,9 @@ def figure_power(d, path):
         ax2.set_xlim(0, 1)
         ax2.set_xlabel('phase t / T')
         ax2.set_ylabel('joint angle [rad]')
-        ax2.legend(fontsize=8, loc='upper right')
+        lo, hi = ax2.get_ylim()
+        ax2.set_ylim(lo, hi + 0.3 * (hi - lo))
+        ax2.legend(fontsize=8, loc='upper right', ncol=2)
         ax2.ticklabel_format(axis='y', style='sci', scilimits=(-2, 3))
     fig.suptitle(f'Power over one cycle, {_name(d)} swimmer ({_sub(d)})', fontsize=12)
     return _save(fig, path)
@@ -208,6 +212,8 @@ def figure_bode(d, path):
             a.set_ylabel(r'$\alpha_2$ [rad]', fontsize=7, labelpad=1)
         a.set_title(f"{letters[i]}: ω = {ins['omega_over_corner']:g} ω_c\n{ins['gain_db']:.1f} dB, {ins['phase_deg']:.0f}°",
                     fontsize=8)
+    lo, hi = axm.get_ylim()
+    axm.set_ylim(lo, hi + 0.08 * (hi - lo))
     axm.set_ylabel('|H(iω)| [dB]')
     axp.set_ylabel('phase of H(iω) [deg]')
     axp.set_xlabel('drive angular frequency ω [rad/s]')
@@ -223,7 +229,7 @@ def figure_bode(d, path):
 def figure_limit_cycles(d, path):
     lc = d['limit_cycles']
     facs = lc['frequency_factors']
-    fig = _figure(5.6 * len(facs) + 0.6, 6.2)
+    fig = _figure(6.2 * len(facs) + 0.4, 4.9)
     axes = [fig.add_subplot(1, len(facs), i + 1) for i in range(len(facs))]
     for ax, fac in zip(axes, facs):
         for case in (c for c in lc['cases'] if c['omega_over_corner'] == fac):
@@ -237,7 +243,9 @@ def figure_limit_cycles(d, path):
             ax.annotate(f"{case['amplitude']:g} rad", (la1[j], lin[j]), textcoords='offset points', xytext=(4, -2),
                         fontsize=8)
         T = lc['cases'][[c['omega_over_corner'] for c in lc['cases']].index(fac)]['period']
-        ax.set_aspect('equal')
+        amax = max(lc['amplitudes'])
+        ax.plot([-1.1 * amax, 1.35 * amax], [0, 0], alpha=0)   # room for the amplitude labels
+        ax.set_aspect('equal', adjustable='datalim')
         ax.set_xlabel(r'$\alpha_1$ (driven joint) [rad]')
         ax.set_ylabel(r'$\alpha_2$ (passive joint) [rad]')
         ax.set_title(f'ω = {fac:g} ω_c (T = {T:.3g} s)', fontsize=10)
@@ -248,7 +256,7 @@ def figure_limit_cycles(d, path):
     fig.legend(handles=handles, loc='lower center', ncol=3, fontsize=9, frameon=False)
     fig.suptitle(f'Limit cycles for α₁ = A sin ωt, A = {", ".join(f"{a:g}" for a in lc["amplitudes"])} rad, '
                  f'{_name(d)} swimmer', fontsize=11)
-    fig.subplots_adjust(left=0.08, right=0.98, top=0.88, bottom=0.17, wspace=0.25)
+    fig.subplots_adjust(left=0.07, right=0.98, top=0.86, bottom=0.2, wspace=0.22)
     return _save(fig, path)
 
 
@@ -310,6 +318,11 @@ def figure_fig12(d, path):
     _pred_plot(ax, s['scale'], s, 'efficiency', log=False)
     ax.axvline(1.0, color='tab:green', lw=0.9, ls='-.', label='optimum (scale 1)')
     ax.set_title(f"(e) efficiency-optimal drive scaled (T = {s['period_fixed']:.3g} s)", fontsize=10)
+    e = np.asarray(s['efficiency_exact'], float)
+    if np.all(np.isfinite(e)) and np.ptp(e) < 1e-4 * np.max(np.abs(e)):
+        ax.text(0.5, 0.5, f'exact efficiency varies by only {np.ptp(e) / np.max(np.abs(e)):.1e} (relative):\n'
+                'the optimal gait is small, all predictions agree', transform=ax.transAxes, ha='center',
+                fontsize=8, bbox=dict(fc='white', ec='0.7'))
     ax.set_xlabel('drive scale factor')
     ax.set_ylabel(unit_e)
     ax = axes[1, 2]

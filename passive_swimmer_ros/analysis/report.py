@@ -1,0 +1,229 @@
+"""Text (terminal) and Markdown renderings of the comparison results (no computation here)."""
+from __future__ import annotations
+
+import math
+
+NAMES = {'purcell': 'Purcell', 'tlink': 'T-link'}
+
+
+def _g(v, digits=4):
+    if v is None:
+        return '—'
+    if isinstance(v, bool):
+        return 'yes' if v else 'no'
+    if isinstance(v, (int, float)):
+        if isinstance(v, float) and not math.isfinite(v):
+            return '—'
+        return f'{v:.{digits}g}'
+    return str(v)
+
+
+def _table(headers, rows, markdown=False):
+    cells = [[str(h) for h in headers]] + [[_g(c) if not isinstance(c, str) else c for c in r] for r in rows]
+    if markdown:
+        out = ['| ' + ' | '.join(cells[0]) + ' |', '|' + '|'.join('---' for _ in headers) + '|']
+        out += ['| ' + ' | '.join(r) + ' |' for r in cells[1:]]
+        return '\n'.join(out)
+    widths = [max(len(r[i]) for r in cells) for i in range(len(headers))]
+    line = lambda r: '  '.join(c.rjust(w) if j else c.ljust(w) for j, (c, w) in enumerate(zip(r, widths)))  # noqa: E731
+    return '\n'.join([line(cells[0]), '  '.join('-' * w for w in widths)] + [line(r) for r in cells[1:]])
+
+
+def optima_rows(d):
+    rows = []
+    for key, label in (('speed', 'passive speed optimum'), ('efficiency', 'passive efficiency optimum'),
+                       ('fully-actuated', 'fully actuated optimum (g_x/s)')):
+        o = d['optima'][key]
+        rows.append([label, o['period'], o['forward_speed'], o['average_power'], o['efficiency'],
+                     o['displacement_per_path_length'], f"{o['max_abs_alpha'][0]:.3g}, {o['max_abs_alpha'][1]:.3g}",
+                     o['iterations'], o['wall_time']])
+    return (['gait', 'T [s]', 'speed [L/s]', 'mean power', 'efficiency |g_x|/E', '|g_x|/s', 'max |α1|, |α2| [rad]',
+             'iterations', 'wall [s]'], rows)
+
+
+def speed_rows(t):
+    rows = []
+    for r in t['rows']:
+        rows.append([r['power_factor'], r['power'], r.get('passive'), r['fully_actuated_passive_path'],
+                     r['fully_actuated_optimal'], r.get('fully_actuated_over_passive'), r.get('passive_note', '')])
+    return (['P / P_passive', 'P', 'passive speed', 'fully actuated, passive path', 'fully actuated optimum',
+             'FA opt / passive', 'passive note'], rows)
+
+
+def efficiency_rows(block):
+    rows = [[r['swimmer'], r['speed'], r['period'], r['average_power'], r['energy'], r['efficiency'],
+             r['lighthill_efficiency']] for r in block['rows']]
+    return (['swimmer (at the same speed)', 'speed [L/s]', 'T [s]', 'mean power', 'energy / cycle',
+             'efficiency |g_x|/E', 'Lighthill v²/P'], rows)
+
+
+def claim_lines(d):
+    c = d.get('claims')
+    if not c:
+        return []
+    o, s, e = c['optimal_speed_drive'], c['unit_sinusoid'], c['optimal_efficiency_drive']
+    lines = [
+        f"speed-optimal drive, frequency varied: exact speed {o['speed_trend_exact']} in frequency (peak "
+        f"{_g(o['peak_speed'])} L/s at {_g(o['peak_frequency'])} Hz, "
+        f"{_g(100 * o['drop_from_peak_at_highest_frequency'], 3)} % lower at the highest frequency); CCF integral "
+        f"{o['speed_trend_ccf_integral']}, constant CCF {o['speed_trend_constant_ccf']}",
+        f"unit sinusoid, frequency varied: exact speed monotonically increasing in frequency: "
+        f"{_g(s['speed_monotonic_in_frequency'])} (tends to {_g(s['speed_at_highest_frequency'])} L/s); constant CCF "
+        f"increasing: {_g(s['constant_ccf_speed_monotonic_in_frequency'])}",
+        f"efficiency-optimal drive, frequency varied: exact efficiency {e['efficiency_trend_exact']} in frequency, "
+        f"largest at the lowest frequency: {_g(e['efficiency_max_at_lowest_frequency'])} (there: exact {_g(e['efficiency_at_lowest_frequency'])}, CCF integral "
+        f"{_g(e['ccf_integral_efficiency_at_lowest_frequency'])}, constant CCF "
+        f"{_g(e['constant_ccf_efficiency_at_lowest_frequency'])})",
+    ]
+    for name, label in (('scaled_optimal_speed_drive', 'speed-optimal drive'),
+                        ('scaled_optimal_efficiency_drive', 'efficiency-optimal drive')):
+        x = c.get(name)
+        if x:
+            lines.append(
+                f"{label} at scale 1: displacement error CCF integral {_g(100 * x['relative_error_ccf_integral_at_scale_1'], 3)} %,"
+                f" constant CCF {_g(100 * x['relative_error_constant_ccf_at_scale_1'], 3)} %; drive scaled 0.2..1.2 - speed "
+                f"{x['speed_trend_exact']} (CCF integral: {x['speed_trend_ccf_integral']}, constant CCF: "
+                f"{x['speed_trend_constant_ccf']}), efficiency {x['efficiency_trend_exact']} (CCF integral: "
+                f"{x['efficiency_trend_ccf_integral']}, constant CCF: {x['efficiency_trend_constant_ccf']})")
+    return lines
+
+
+def _header(d, options):
+    return (f"{NAMES.get(d['swimmer'], d['swimmer'])} swimmer: k = {_g(d['stiffness'])}, frame {d['frame']}, "
+            f"Fourier order {options.get('fourier_order')}, joint limit {_g(options.get('joint_limit'))} rad"
+            + (' (quick optimizer settings)' if options.get('quick') else ''))
+
+
+def format_text(result) -> str:
+    """The `compare` command's tables."""
+    opts = result.get('options', {})
+    out = []
+    for kind, d in result['swimmers'].items():
+        out.append('=' * 100)
+        out.append(_header(d, opts))
+        out.append('=' * 100)
+        out.append('Optimal gaits')
+        out.append(_table(*optima_rows(d)))
+        if 'speed_table' in d:
+            t = d['speed_table']
+            out.append('')
+            out.append(f"Speed at power levels (cf. paper Fig. {'8' if kind == 'purcell' else '9'}(c)); "
+                       f"P_passive = {_g(t['passive_power'])}, fully actuated g_x/s = "
+                       f"{_g(t['fully_actuated_displacement_per_path_length'])}")
+            out.append(_table(*speed_rows(t)))
+            out.append('  ' + t['note'])
+        if 'efficiency_table' in d:
+            out.append('')
+            out.append(f"Efficiency at the passive swimmer's speed (cf. paper Fig. {'10' if kind == 'purcell' else '11'}(c))")
+            for block in d['efficiency_table']['rows']:
+                out.append(f"  at the speed of the {block['reference']} ({_g(block['speed'])} L/s): fully actuated / "
+                           f"passive efficiency = {_g(block['fully_actuated_over_passive'])}")
+                out.append(_table(*efficiency_rows(block)))
+            out.append('  ' + d['efficiency_table']['note'])
+        lines = claim_lines(d)
+        if lines:
+            out.append('')
+            out.append('Frequency and scale sweeps (cf. paper Fig. 12)')
+            out += ['  - ' + s for s in lines]
+        out.append('')
+    return '\n'.join(out)
+
+
+def _sweep_md(s, x_key, x_label, value):
+    rows = []
+    n = len(s[x_key])
+    step = max(1, (n - 1) // 12)
+    idx = sorted(set(list(range(0, n, step)) + [n - 1] + ([s['reference_index']] if 'reference_index' in s else [])))
+    for i in idx:
+        rows.append([s[x_key][i], s[f'{value}_exact'][i], s[f'{value}_ccf_integral'][i], s[f'{value}_constant_ccf'][i],
+                     None if s['relative_error_ccf_integral'][i] is None else 100 * s['relative_error_ccf_integral'][i],
+                     None if s['relative_error_constant_ccf'][i] is None else 100 * s['relative_error_constant_ccf'][i],
+                     s['max_abs_alpha2'][i]])
+    return _table([x_label, f'{value} exact', f'{value} CCF integral', f'{value} constant CCF', 'CCF-integral error [%]',
+                   'constant-CCF error [%]', 'max |α2| [rad]'], rows, markdown=True)
+
+
+def markdown(result, figures=(), command=None) -> str:
+    """report.md: every number of the run, with the figures it belongs to."""
+    import os
+    opts = result.get('options', {})
+    out = ['# Passive swimmer comparisons (paper figs. 3-5, 8-12)', '']
+    if command:
+        out += ['Generated by:', '', '```', command, '```', '']
+    out += ['Options: ' + ', '.join(f'{k} = {v}' for k, v in opts.items()), '',
+            'Conventions: speeds are forward speeds |g_x|/T in body lengths per second (x along the body frame, '
+            'the passive swimmer\'s direction of travel is set by its dynamics); efficiency = |g_x|/E with E the energy '
+            'dissipated per cycle; fully actuated gaits run at constant power, speed (g_x/s) sqrt(P). '
+            'CCF predictions are evaluated on the exact limit-cycle gait: "CCF integral" = integral of D(-A)_x '
+            f"({opts.get('frame')} frame) over the enclosed area; \"constant CCF\" = signed area x D(-A)_x(0) in the "
+            'middle-link frame (Passov et al.).', '']
+    figs = {os.path.basename(p) for p in figures}
+    for kind, d in result['swimmers'].items():
+        name = NAMES.get(kind, kind)
+        out += [f'## {name} swimmer', '', _header(d, opts) + '.', '',
+                f"D(-A)_x(0), middle-link frame: {_g(d['constant_ccf_value_middle_frame'], 6)}", '']
+        for stem, title in (('ccf_gaits', 'CCF map with optimal gaits'), ('power', 'power over one cycle'),
+                            ('bode', 'Bode plot'), ('limit_cycles', 'limit cycles'), ('fig12', 'Fig. 12 analogue')):
+            f = f'{stem}_{kind}.png'
+            if f in figs:
+                out.append(f'- {title}: ![{f}]({f})')
+        out += ['', '### Optimal gaits', '', _table(*optima_rows(d), markdown=True), '']
+        for key in ('speed', 'efficiency', 'fully-actuated'):
+            o = d['optima'][key]
+            out.append(f"- {key}: alpha1 coefficients (c0,c1,s1,...) = [{', '.join(f'{c:.5g}' for c in o['alpha1_coefficients'])}]")
+            if key == 'efficiency' and 'efficiency_gain_at_double_period' in o:
+                out.append(f"  (efficiency gain if the period were doubled: {_g(100 * o['efficiency_gain_at_double_period'], 3)} %;"
+                           f" {o.get('stopping_criterion', '')})")
+        out.append('')
+        if 'speed_table' in d:
+            t = d['speed_table']
+            out += [f"### Speed at power levels (cf. Fig. {'8' if kind == 'purcell' else '9'}(c))", '',
+                    f"P_passive = {_g(t['passive_power'])} (inherent in the passive speed optimum), passive speed "
+                    f"{_g(t['passive_speed'])} L/s at T = {_g(t['passive_period'])} s; fully actuated g_x/s = "
+                    f"{_g(t['fully_actuated_displacement_per_path_length'])} (g_x = {_g(t['fully_actuated_g_x'])}, "
+                    f"s = {_g(t['fully_actuated_s'])}); the passive gait's own path has |g_x|/s = "
+                    f"{_g(t['passive_path_displacement_per_path_length'])}.", '',
+                    _table(*speed_rows(t), markdown=True), '', t['note'] + '.', '']
+        if 'efficiency_table' in d:
+            out += [f"### Efficiency at the passive swimmer's speed (cf. Fig. {'10' if kind == 'purcell' else '11'}(c))", '']
+            for block in d['efficiency_table']['rows']:
+                out += [f"At the speed of the {block['reference']} ({_g(block['speed'])} L/s): fully actuated optimum / "
+                        f"passive = {_g(block['fully_actuated_over_passive'])}", '',
+                        _table(*efficiency_rows(block), markdown=True), '']
+            out += [d['efficiency_table']['note'] + '. The fully actuated efficiency at speed v grows like 1/v, so '
+                    'at the (vanishing) speed of a passive efficiency optimum the ratio mostly measures where the '
+                    'passive optimizer stopped; the constant-power re-pacing of the passive path is the '
+                    'speed-independent comparison.', '']
+        if 'claims' in d:
+            out += ['### Fig. 12: frequency and scale sweeps', ''] + ['- ' + s for s in claim_lines(d)] + ['']
+            fs, ss = d['frequency_sweeps'], d['scale_sweeps']
+            for key, title, value in (('optimal_speed_drive', 'speed-optimal drive shape vs frequency', 'speed'),
+                                      ('unit_sinusoid', 'unit sinusoid vs frequency', 'speed'),
+                                      ('optimal_efficiency_drive', 'efficiency-optimal drive shape vs frequency',
+                                       'efficiency')):
+                out += [f"#### {title} (reference frequency {_g(fs[key]['reference_frequency'])} Hz)", '',
+                        _sweep_md(fs[key], 'frequency', 'f [Hz]', value), '']
+            for key, title, value in (('optimal_speed_drive', 'speed-optimal drive scaled', 'speed'),
+                                      ('optimal_efficiency_drive', 'efficiency-optimal drive scaled', 'efficiency')):
+                out += [f"#### {title} (T = {_g(ss[key]['period_fixed'])} s)", '',
+                        _sweep_md(ss[key], 'scale', 'scale', value), '']
+        if 'bode' in d:
+            b = d['bode']
+            out += ['### Transfer function H(s) = s / (C_eq s + K_eq)', '',
+                    f"K_eq = {_g(b['K_eq'], 6)}, C_eq = {_g(b['C_eq'], 6)}, corner frequency "
+                    f"{_g(b['corner_frequency_rad_s'], 5)} rad/s ({_g(b['corner_frequency_hz'], 5)} Hz, period "
+                    f"{_g(b['corner_period'], 5)} s), high-frequency gain {_g(b['high_frequency_gain'], 5)} "
+                    f"({_g(b['high_frequency_gain_db'], 4)} dB).", '',
+                    _table(['ω / ω_c', 'ω [rad/s]', 'gain [dB]', 'phase [deg]', 'enclosed area (unit sinusoid) [rad²]'],
+                           [[i['omega_over_corner'], i['omega'], i['gain_db'], i['phase_deg'], i['area']]
+                            for i in b['insets']], markdown=True), '']
+        if 'limit_cycles' in d:
+            lc = d['limit_cycles']
+            out += ['### Exact limit cycles vs the frequency-domain prediction (α1 = A sin ωt)', '',
+                    _table(['ω / ω_c', 'T [s]', 'A [rad]', 'max |α2| exact', 'max |α2| linear', 'max |Δα2| [rad]',
+                            'relative', 'area exact', 'area linear', 'transient vs limit cycle, last cycle'],
+                           [[c['omega_over_corner'], c['period'], c['amplitude'], c['alpha2_amplitude_exact'],
+                             c['alpha2_amplitude_linear'], c['max_abs_alpha2_error_linear'],
+                             c['relative_alpha2_error_linear'], c['area_exact'], c['area_linear'],
+                             c['transient_last_cycle_deviation']] for c in lc['cases']], markdown=True), '']
+    return '\n'.join(out) + '\n'
