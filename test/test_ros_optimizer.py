@@ -20,7 +20,7 @@ NODE = 'gait_optimizer'
 def optimizer():
     """One optimizer process and one client for the tests that do not end the process."""
     domain = new_domain()
-    proc = NodeProcess.module(MODULE, domain)
+    proc = NodeProcess.module(MODULE, domain, ros_args=['--params-file', 'config/gait_optimizer.yaml'])
     client = RosClient(domain)
     try:
         yield proc, client

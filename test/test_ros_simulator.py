@@ -255,7 +255,8 @@ def test_bad_gaits_are_rejected_and_the_previous_gait_keeps_running():
 
     from passive_swimmer_ros.nodes.common import LATCHED_QOS
     domain = new_domain()
-    proc = NodeProcess.module(MODULE, domain, ros_args=['-p', 'real_time_factor:=4.0', '-p', 'publish_clock:=true',
+    proc = NodeProcess.module(MODULE, domain, ros_args=['--params-file', 'config/swimmer_simulator.yaml',
+                                                        '-p', 'real_time_factor:=4.0', '-p', 'publish_clock:=true',
                                                         '-p', 'transition_time:=0.5'])
     try:
         with RosClient(domain) as cl:

@@ -1,0 +1,57 @@
+"""Launch the gait optimizer and the swimmer simulator (and, optionally, the bag recorder).
+
+For a real ROS 2 Jazzy install (launch / launch_ros are not on PyPI; in the pip venv use
+`passive_swimmer_bringup`, which does the same and more):
+
+    ros2 launch passive_swimmer_ros swimmer.launch.py
+    ros2 launch passive_swimmer_ros swimmer.launch.py swimmer:=tlink stiffness:=0.02 real_time_factor:=5.0 record:=true
+    ros2 service call /gait_optimizer/optimize_speed std_srvs/srv/Trigger
+
+The simulator's `gait` is remapped to the optimizer's latched `gait_optimizer/optimal_gait`, so it
+starts swimming as soon as an optimization has finished.
+"""
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.conditions import IfCondition
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+from launch_ros.parameter_descriptions import ParameterValue
+
+
+def _recorder(context):
+    bag = LaunchConfiguration('bag').perform(context)
+    return [Node(package='passive_swimmer_ros', executable='bag_recorder', name='bag_recorder', output='screen',
+                 condition=IfCondition(LaunchConfiguration('record')),
+                 parameters=[{'output': bag}] if bag else [])]
+
+
+def generate_launch_description():
+    share = get_package_share_directory('passive_swimmer_ros')
+    cfg = os.path.join(share, 'config')
+    swimmer = LaunchConfiguration('swimmer')
+    stiffness = ParameterValue(LaunchConfiguration('stiffness'), value_type=float)
+    model = {'swimmer': swimmer, 'stiffness': stiffness}
+    return LaunchDescription([
+        DeclareLaunchArgument('swimmer', default_value='purcell', description='purcell | tlink'),
+        DeclareLaunchArgument('stiffness', default_value='0.01', description='passive joint stiffness k (> 0)'),
+        DeclareLaunchArgument('real_time_factor', default_value='1.0',
+                              description='simulated s per wall s (0 = as fast as possible)'),
+        DeclareLaunchArgument('use_sim_time', default_value='false'),
+        DeclareLaunchArgument('publish_clock', default_value='false'),
+        DeclareLaunchArgument('record', default_value='false', description='also run bag_recorder'),
+        DeclareLaunchArgument('bag', default_value='', description='bag directory (default: timestamped under bags/)'),
+        Node(package='passive_swimmer_ros', executable='gait_optimizer', name='gait_optimizer', output='screen',
+             parameters=[os.path.join(cfg, 'gait_optimizer.yaml'), model,
+                         {'use_sim_time': ParameterValue(LaunchConfiguration('use_sim_time'), value_type=bool)}]),
+        Node(package='passive_swimmer_ros', executable='swimmer_simulator', name='swimmer_simulator',
+             output='screen',
+             parameters=[os.path.join(cfg, 'swimmer_simulator.yaml'), model,
+                         {'real_time_factor': ParameterValue(LaunchConfiguration('real_time_factor'), value_type=float),
+                          'publish_clock': ParameterValue(LaunchConfiguration('publish_clock'), value_type=bool),
+                          'use_sim_time': ParameterValue(LaunchConfiguration('use_sim_time'), value_type=bool)}],
+             remappings=[('gait', 'gait_optimizer/optimal_gait')]),
+        OpaqueFunction(function=_recorder),
+    ])

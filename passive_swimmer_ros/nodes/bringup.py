@@ -1,0 +1,444 @@
+"""passive_swimmer_bringup: optimizer + simulator + recorder in one command.
+
+Starts gait_optimizer, swimmer_simulator (its ``gait`` remapped to the optimizer's latched
+``gait_optimizer/optimal_gait``) and bag_recorder as child processes on loopback
+(ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, a ROS_DOMAIN_ID of its own unless ROS_DOMAIN_ID is
+set), asks for the optimal gait, lets the simulator swim ``--cycles`` whole cycles, stops the
+children cleanly (SIGINT, then wait; the recorder last so the bag is finalised) and prints
+predicted vs simulated speed, power and efficiency and where the outputs are:
+
+  OUTPUT/bag/          rosbag2 (MCAP) bag of every topic of the run (if bag_recorder exists)
+  OUTPUT/summary.json  every figure printed, machine readable
+  OUTPUT/logs/*.log    the children's output
+"""
+from __future__ import annotations
+
+import argparse
+import ctypes
+import importlib.util
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from datetime import datetime
+from pathlib import Path
+
+from passive_swimmer_ros.nodes.common import ros_environment
+
+OBJECTIVES = {'speed': 'optimize_speed', 'efficiency': 'optimize_efficiency',
+              'fully-actuated': 'optimize_fully_actuated'}
+RECORDED_TOPICS = ['/joint_states', '/pose', '/odom', '/markers', '/gait_optimizer/optimal_gait',
+                   '/gait_optimizer/fourier_coefficients', '/gait_optimizer/summary', '/gait_optimizer/progress',
+                   '/swimmer_simulator/status', '/rosout']
+DEFAULT_RTF = 20.0
+
+
+class BringupError(RuntimeError):
+    pass
+
+
+def parse_args(argv):
+    ap = argparse.ArgumentParser(
+        prog='passive_swimmer_bringup',
+        description='Run the gait optimizer, the swimmer simulator and the bag recorder together: '
+                    'optimize a gait, swim it for a few cycles, record everything, print a summary.')
+    ap.add_argument('--swimmer', default='purcell', choices=('purcell', 'tlink'))
+    ap.add_argument('--objective', default='speed', choices=tuple(OBJECTIVES))
+    ap.add_argument('--stiffness', type=float, default=0.01, help='passive joint stiffness k (> 0; default 0.01)')
+    ap.add_argument('--cycles', type=int, default=5, help='whole gait cycles to simulate (default 5)')
+    ap.add_argument('--output', default=None,
+                    help='output directory (default out/bringup-YYYYmmdd-HHMMSS; must not exist or be empty)')
+    ap.add_argument('--real-time-factor', type=float, default=DEFAULT_RTF,
+                    help=f'simulated seconds per wall second (default {DEFAULT_RTF:g}; 0 = as fast as possible, '
+                         'which can outrun the recorder on long gaits)')
+    ap.add_argument('--rate', type=float, default=100.0, help='simulator output rate in Hz (default 100)')
+    ap.add_argument('--frame', default='com-mean', choices=('middle', 'com-mean', 'min-perturbation'),
+                    help='body frame of displacement and speed (default com-mean)')
+    ap.add_argument('--fourier-order', type=int, default=4, help='harmonics of the drive (1..8, default 4)')
+    ap.add_argument('--joint-limit', type=float, default=2.0, help='joint limit in rad (default 2.0)')
+    ap.add_argument('--no-record', action='store_true', help='do not start the bag recorder')
+    ap.add_argument('--domain-id', type=int, default=None,
+                    help='ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else one derived from the process id)')
+    ap.add_argument('--timeout', type=float, default=300.0, help='limit for the optimization in s (default 300)')
+    ap.add_argument('--json', action='store_true', help='print the summary as JSON instead of a table')
+    a = ap.parse_args(argv)
+    if not (a.stiffness > 0 and a.stiffness < 1e6):
+        ap.error(f'--stiffness must be > 0 (got {a.stiffness:g})')
+    if a.cycles < 1:
+        ap.error(f'--cycles must be >= 1 (got {a.cycles})')
+    if a.real_time_factor < 0:
+        ap.error(f'--real-time-factor must be >= 0 (got {a.real_time_factor:g})')
+    if not (0 < a.rate <= 10000):
+        ap.error(f'--rate must be in (0, 10000] Hz (got {a.rate:g})')
+    if not (1 <= a.fourier_order <= 8):
+        ap.error(f'--fourier-order must be in 1..8 (got {a.fourier_order})')
+    if not (0 < a.joint_limit <= 3.141592653589793):
+        ap.error(f'--joint-limit must be in (0, pi] (got {a.joint_limit:g})')
+    if a.domain_id is not None and not (0 <= a.domain_id <= 232):
+        ap.error(f'--domain-id must be in 0..232 (got {a.domain_id})')
+    return a
+
+
+def _domain(args) -> int:
+    if args.domain_id is not None:
+        return args.domain_id
+    env = os.environ.get('ROS_DOMAIN_ID', '').strip()
+    if env.isdigit():
+        return int(env)
+    return 101 + os.getpid() % 100
+
+
+def _die_with_parent():
+    """Children get SIGTERM if the bring-up itself dies (Linux; best effort)."""
+    try:
+        libc = ctypes.CDLL('libc.so.6', use_errno=True)
+        libc.prctl(1, signal.SIGTERM)    # PR_SET_PDEATHSIG
+    except Exception:  # noqa: BLE001
+        pass
+
+
+class Child:
+    def __init__(self, name, module, ros_args, env, log_dir: Path):
+        self.name = name
+        self.log_path = log_dir / f'{name}.log'
+        self._log = open(self.log_path, 'w')
+        argv = [sys.executable, '-m', module, '--ros-args', *ros_args]
+        self.proc = subprocess.Popen(argv, stdout=self._log, stderr=subprocess.STDOUT, env=env,
+                                     start_new_session=True, preexec_fn=_die_with_parent)
+
+    def alive(self):
+        return self.proc.poll() is None
+
+    def tail(self, n=20) -> str:
+        try:
+            self._log.flush()
+            return '\n'.join(self.log_path.read_text(errors='replace').splitlines()[-n:])
+        except OSError:
+            return ''
+
+    def stop(self, timeout=15.0) -> int:
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                self.proc.wait(timeout)
+            except subprocess.TimeoutExpired:
+                print(f'[bringup] {self.name} did not stop within {timeout:g} s after SIGINT: SIGTERM', file=sys.stderr)
+                self.proc.terminate()
+                try:
+                    self.proc.wait(5)
+                except subprocess.TimeoutExpired:
+                    self.proc.kill()
+                    self.proc.wait(5)
+        self._log.close()
+        return self.proc.returncode
+
+
+def _status_values(msg) -> dict:
+    return {kv.key: kv.value for kv in msg.values}
+
+
+def _num(v, default=float('nan')):
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        return default
+
+
+class Bringup:
+    def __init__(self, args):
+        self.args = args
+        self.children: dict[str, Child] = {}
+        self.domain = _domain(args)
+        stamp = datetime.now().strftime('%Y%m%d-%H%M%S')
+        self.out = Path(args.output or Path('out') / f'bringup-{stamp}').resolve()
+        if self.out.exists() and any(self.out.iterdir()):
+            raise BringupError(f'output directory {self.out} exists and is not empty (choose another --output)')
+        self.logs = self.out / 'logs'
+        self.logs.mkdir(parents=True, exist_ok=True)
+        self.bag_dir = self.out / 'bag'
+        self.env = ros_environment(self.domain)
+        self.node = None
+        self.context = None
+
+    def say(self, text):
+        print(f'[bringup] {text}', file=sys.stderr, flush=True)
+
+    # ------------------------------------------------------------------ children
+    def start_children(self):
+        a = self.args
+        model = ['-p', f'swimmer:={a.swimmer}', '-p', f'stiffness:={float(a.stiffness)!r}']
+        record = not a.no_record and importlib.util.find_spec('passive_swimmer_ros.nodes.bag_recorder') is not None
+        if not a.no_record and not record:
+            self.say('bag recorder not installed (passive_swimmer_ros.nodes.bag_recorder missing): running without a bag')
+        if record:
+            topics = '[' + ', '.join(f"'{t}'" for t in RECORDED_TOPICS) + ']'
+            self.children['bag_recorder'] = Child('bag_recorder', 'passive_swimmer_ros.nodes.bag_recorder',
+                                                  ['-p', f'output:={self.bag_dir}', '-p', f'topics:={topics}'],
+                                                  self.env, self.logs)
+        self.children['gait_optimizer'] = Child(
+            'gait_optimizer', 'passive_swimmer_ros.nodes.gait_optimizer',
+            model + ['-p', f'frame:={a.frame}', '-p', f'fourier_order:={a.fourier_order}',
+                     '-p', f'joint_limit:={float(a.joint_limit)!r}'], self.env, self.logs)
+        self.children['swimmer_simulator'] = Child(
+            'swimmer_simulator', 'passive_swimmer_ros.nodes.swimmer_simulator',
+            model + ['-p', f'real_time_factor:={float(a.real_time_factor)!r}', '-p', f'max_cycles:={a.cycles}',
+                     '-p', f'rate:={float(a.rate)!r}', '-p', f'frame:={a.frame}',
+                     '-r', 'gait:=gait_optimizer/optimal_gait'], self.env, self.logs)
+        pids = ', '.join(f'{n} (pid {c.proc.pid})' for n, c in self.children.items())
+        self.say(f"started {pids} (ROS_DOMAIN_ID={self.domain}, loopback only); "
+                 f'logs in {self.logs}')
+
+    def stop_children(self):
+        order = [n for n in ('swimmer_simulator', 'gait_optimizer', 'bag_recorder') if n in self.children]
+        codes = {}
+        for name in order:
+            codes[name] = self.children[name].stop()
+        bad = {n: c for n, c in codes.items() if c not in (0, None)}
+        if bad:
+            self.say(f'children exited with {bad}: see {self.logs}')
+        return codes
+
+    def check_children(self, what):
+        for name, ch in self.children.items():
+            if not ch.alive():
+                if name == 'bag_recorder':
+                    self.say(f'bag recorder exited early ({ch.proc.returncode}); continuing without a bag:\n'
+                             + ch.tail())
+                    self.children.pop(name)
+                    return self.check_children(what)
+                raise BringupError(f'{name} exited ({ch.proc.returncode}) while {what}:\n{ch.tail()}')
+
+    # ------------------------------------------------------------------ ROS side
+    def init_ros(self):
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.signals import SignalHandlerOptions
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=self.domain, signal_handler_options=SignalHandlerOptions.NO)
+        self.node = rclpy.create_node('passive_swimmer_bringup', context=self.context)
+        from rclpy.executors import SingleThreadedExecutor
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def close_ros(self):
+        import rclpy
+        if self.node is not None:
+            try:
+                self.executor.shutdown(timeout_sec=1.0)
+                self.node.destroy_node()
+            except Exception:  # noqa: BLE001
+                pass
+        if self.context is not None:
+            rclpy.try_shutdown(context=self.context)
+
+    def spin_until(self, predicate, timeout, what):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if predicate():
+                return True
+            self.check_children(what)
+            self.executor.spin_once(timeout_sec=0.05)
+        return predicate()
+
+    def run(self) -> dict:
+        from diagnostic_msgs.msg import DiagnosticStatus
+        from std_msgs.msg import String
+        from std_srvs.srv import Trigger
+
+        from passive_swimmer_ros.nodes.common import LATCHED_QOS, STREAM_QOS
+        a = self.args
+        t_start = time.monotonic()
+        self.start_children()
+        self.init_ros()
+        opt_summary, sim_status, progress = [], [], []
+        self.node.create_subscription(DiagnosticStatus, '/gait_optimizer/summary', opt_summary.append, LATCHED_QOS)
+        self.node.create_subscription(DiagnosticStatus, '/swimmer_simulator/status', sim_status.append, LATCHED_QOS)
+        self.node.create_subscription(String, '/gait_optimizer/progress', progress.append, STREAM_QOS)
+        cli = self.node.create_client(Trigger, f'/gait_optimizer/{OBJECTIVES[a.objective]}')
+        if not self.spin_until(cli.service_is_ready, 60, 'starting'):
+            raise BringupError('gait_optimizer service did not appear within 60 s')
+        if not self.spin_until(lambda: self.node.count_subscribers('/gait_optimizer/optimal_gait') >= 1 and sim_status,
+                               60, 'starting'):
+            raise BringupError('swimmer_simulator did not come up within 60 s')
+        if 'bag_recorder' in self.children:
+            def recording():
+                infos = self.node.get_subscriptions_info_by_topic('/joint_states')
+                return any(i.node_name == 'bag_recorder' for i in infos)
+            if not self.spin_until(recording, 30, 'starting the recorder'):
+                self.say('bag recorder is not subscribed to /joint_states after 30 s: recording may be incomplete')
+        self.say(f'optimizing the {a.objective} gait of the {a.swimmer} swimmer (k = {a.stiffness:g}) ...')
+        t_opt = time.monotonic()
+        future = cli.call_async(Trigger.Request())
+        last_print = 0.0
+        while not future.done():
+            if time.monotonic() - t_opt > a.timeout:
+                raise BringupError(f'optimization did not finish within {a.timeout:g} s')
+            self.check_children('optimizing')
+            self.executor.spin_once(timeout_sec=0.05)
+            if progress and time.monotonic() - last_print > 1.0:
+                p = json.loads(progress[-1].data)
+                self.say(f"  iteration {p['iteration']}: {p['objective']} {p['value']:.6g} ({p.get('message', '')})")
+                last_print = time.monotonic()
+        res = future.result()
+        t_opt = time.monotonic() - t_opt
+        if not res.success:
+            raise BringupError(f'optimization failed: {res.message}')
+        self.say(f'optimizer: {res.message}')
+        seq = lambda s: int(_num(_status_values(s).get('sequence'), 0))  # noqa: E731
+        if not self.spin_until(lambda: opt_summary and any(s.level == DiagnosticStatus.OK for s in opt_summary),
+                               10, 'reading the summary'):
+            raise BringupError('no ~/summary from the optimizer')
+        opt = _status_values([s for s in opt_summary if s.level == DiagnosticStatus.OK][-1])
+        period = _num(opt.get('period'))
+        rtf = a.real_time_factor
+        expect = a.cycles * period / rtf if rtf > 0 else a.cycles * period / 200.0
+        self.say(f'swimming {a.cycles} cycles of {period:.4g} s (real-time factor '
+                 f"{'max' if rtf == 0 else f'{rtf:g}'}) ...")
+
+        def finished():
+            if not sim_status:
+                return False
+            v = _status_values(max(sim_status, key=seq))
+            return v.get('state') == 'finished' and int(_num(v.get('cycles_completed'), 0)) >= a.cycles \
+                and 'predicted_speed' in v
+        if not self.spin_until(finished, expect * 3 + 60, 'simulating'):
+            raise BringupError('the simulator did not finish its cycles in time')
+        sim = _status_values(max(sim_status, key=seq))
+        self.spin_until(lambda: False, 0.5, 'flushing')   # let the recorder take the last messages
+        self.close_ros()
+        self.node = None
+        codes = self.stop_children()
+        return self.summarise(opt, sim, res.message, t_opt, time.monotonic() - t_start, codes)
+
+    # ------------------------------------------------------------------ summary
+    def summarise(self, opt, sim, message, t_opt, wall, codes) -> dict:
+        a = self.args
+        js = lambda v: json.loads(v) if v not in (None, '') else None  # noqa: E731
+        def parse(v):
+            if v[:1] in '[{':
+                return js(v)
+            if v in ('true', 'false'):
+                return v == 'true'
+            return _num(v) if _is_number(v) else v
+        optimizer = {k: parse(v) for k, v in opt.items()}
+        simulated = {
+            'cycles': int(_num(sim.get('cycles_completed'), 0)),
+            'mean_over_cycles': js(sim.get('mean_over_cycles')),
+            'mean_speed': _num(sim.get('mean_speed')),
+            'mean_average_power': _num(sim.get('mean_average_power')),
+            'mean_efficiency': _num(sim.get('mean_efficiency')),
+            'cycle_speeds': js(sim.get('cycle_speeds')),
+            'last_cycle_displacement': js(sim.get('last_cycle_displacement')),
+            'predicted_speed': _num(sim.get('predicted_speed')),
+            'predicted_average_power': _num(sim.get('predicted_average_power')),
+            'predicted_efficiency': _num(sim.get('predicted_efficiency')),
+            'speed_error_percent': _num(sim.get('speed_error_percent')),
+            'achieved_real_time_factor': _num(sim.get('achieved_real_time_factor')),
+            'frame': sim.get('frame'),
+        }
+        bag = self._bag_info()
+        summary = {
+            'swimmer': a.swimmer, 'objective': a.objective, 'stiffness': a.stiffness, 'frame': a.frame,
+            'cycles': a.cycles, 'real_time_factor': a.real_time_factor, 'rate': a.rate,
+            'domain_id': self.domain, 'optimizer_message': message, 'optimization_wall_time': t_opt,
+            'wall_time': wall, 'optimizer': optimizer, 'simulation': simulated, 'bag': bag,
+            'output': str(self.out), 'summary_json': str(self.out / 'summary.json'), 'logs': str(self.logs),
+            'exit_codes': codes,
+        }
+        (self.out / 'summary.json').write_text(json.dumps(summary, indent=2, default=str) + '\n')
+        return summary
+
+    def _bag_info(self):
+        if 'bag_recorder' not in self.children:
+            return None
+        meta = self.bag_dir / 'metadata.yaml'
+        info = {'path': str(self.bag_dir), 'finalised': meta.exists(), 'message_count': None, 'topics': {}}
+        if meta.exists():
+            try:
+                import yaml
+                m = yaml.safe_load(meta.read_text())['rosbag2_bagfile_information']
+                info['message_count'] = m.get('message_count')
+                for t in m.get('topics_with_message_count', []):
+                    info['topics'][t['topic_metadata']['name']] = t['message_count']
+            except Exception as exc:  # noqa: BLE001
+                info['error'] = f'could not read metadata.yaml: {exc}'
+        return info
+
+
+def _is_number(v) -> bool:
+    try:
+        float(v)
+        return True
+    except (TypeError, ValueError):
+        return False
+
+
+def print_table(s: dict):
+    o, m = s['optimizer'], s['simulation']
+    fa = s['objective'] == 'fully-actuated'
+    print(f"passive swimmer bring-up: {s['swimmer']}, {s['objective']}-optimal gait, stiffness {s['stiffness']:g}, "
+          f"frame {s['frame']}")
+    print(f"  optimizer: {s['optimizer_message']}  [{s['optimization_wall_time']:.2f} s]")
+    cyc = m.get('mean_over_cycles') or []
+    label = f'simulated (cycles {cyc[0]}-{cyc[-1]})' if len(cyc) > 1 else 'simulated'
+    print(f"  {'':22s}{'predicted':>14s}  {label:>24s}  {'difference':>10s}")
+    rows = (('speed [L/s]', 'speed', 'mean_speed'), ('average power', 'average_power', 'mean_average_power'),
+            ('efficiency g_x/E', 'efficiency', 'mean_efficiency'))
+    for name, pk, sk in rows:
+        pred = m.get('predicted_' + pk) if fa else o.get(pk, m.get('predicted_' + pk))
+        sim = m.get(sk)
+        try:
+            diff = f'{(sim - pred) / pred * 100:+.4f} %'
+        except (TypeError, ZeroDivisionError):
+            diff = ''
+        print(f'  {name:22s}{pred:>14.6g}  {sim:>24.6g}  {diff:>10s}')
+    print(f"  period {o.get('period', float('nan')):.6g} s; per-cycle speeds "
+          + ', '.join(f'{v:.6g}' for v in (m.get('cycle_speeds') or [])))
+    if fa:
+        print('  note: the simulator drives alpha1 only and keeps alpha2 passive; "predicted" is the physics\' '
+              'passive response to this drive, not the fully actuated optimum')
+    print(f"  simulation ran at {m.get('achieved_real_time_factor', float('nan')):.3g}x real time "
+          f"(requested {'max' if s['real_time_factor'] == 0 else format(s['real_time_factor'], 'g')})")
+    bag = s['bag']
+    if bag is None:
+        print('  bag: none (recorder not run)')
+    else:
+        n = bag.get('message_count')
+        state = 'finalised' if bag.get('finalised') else 'NOT finalised (see logs)'
+        print(f"  bag: {bag['path']} ({state}{f', {n} messages' if n is not None else ''})")
+    print(f"  summary: {s['summary_json']}")
+    print(f"  logs: {s['logs']}")
+
+
+def main(args=None) -> int:
+    argv = list(sys.argv[1:] if args is None else args)
+    a = parse_args(argv)
+    try:
+        b = Bringup(a)
+    except BringupError as exc:
+        print(f'passive_swimmer_bringup: error: {exc}', file=sys.stderr)
+        return 2
+    try:
+        summary = b.run()
+    except KeyboardInterrupt:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)    # cleanup is bounded by timeouts
+        b.say('interrupted: stopping the nodes')
+        b.close_ros()
+        b.stop_children()
+        return 130
+    except BringupError as exc:
+        print(f'passive_swimmer_bringup: error: {exc}', file=sys.stderr)
+        b.close_ros()
+        b.stop_children()
+        return 1
+    if a.json:
+        print(json.dumps(summary, indent=2, default=str))
+    else:
+        print_table(summary)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

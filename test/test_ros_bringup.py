@@ -1,0 +1,80 @@
+"""passive_swimmer_bringup end to end: optimizer, simulator (and recorder) as child processes."""
+from __future__ import annotations
+
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from ros_helpers import ROOT, new_domain
+
+from passive_swimmer_ros.nodes.common import ros_environment
+
+pytestmark = pytest.mark.ros
+BRINGUP = [sys.executable, '-m', 'passive_swimmer_ros.nodes.bringup']
+
+
+def _has_recorder() -> bool:
+    import importlib.util
+    return importlib.util.find_spec('passive_swimmer_ros.nodes.bag_recorder') is not None
+
+
+def test_bringup_optimizes_swims_records_and_summarises(tmp_path):
+    out = tmp_path / 'run'
+    domain = new_domain()
+    t0 = time.monotonic()
+    r = subprocess.run(BRINGUP + ['--output', str(out), '--domain-id', str(domain), '--cycles', '4', '--json'],
+                       capture_output=True, text=True, timeout=180, env=ros_environment(domain), cwd=str(ROOT))
+    wall = time.monotonic() - t0
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert 'Traceback' not in r.stderr, r.stderr
+    s = json.loads(r.stdout)
+    assert json.loads((out / 'summary.json').read_text())['simulation'] == s['simulation']
+    sim, opt = s['simulation'], s['optimizer']
+    assert sim['cycles'] == 4 and sim['mean_over_cycles'] == [2, 3, 4]
+    assert abs(sim['mean_speed'] / opt['speed'] - 1) < 0.01           # whole cycles after the transient
+    assert abs(sim['cycle_speeds'][-1] / opt['speed'] - 1) < 1e-4
+    assert abs(sim['mean_average_power'] / opt['average_power'] - 1) < 0.01
+    assert abs(sim['mean_efficiency'] / opt['efficiency'] - 1) < 0.01
+    assert sim['predicted_speed'] == pytest.approx(opt['speed'], rel=1e-6)
+    assert s['exit_codes'] == {k: 0 for k in s['exit_codes']}
+    assert (out / 'logs' / 'swimmer_simulator.log').is_file()
+    for log in (out / 'logs').glob('*.log'):
+        assert 'Traceback' not in log.read_text(), log
+    if _has_recorder():
+        assert s['bag'] and s['bag']['finalised'], s['bag']
+        assert (out / 'bag' / 'metadata.yaml').is_file()
+        assert s['bag']['topics'].get('/joint_states', 0) >= 4 * opt['period'] * 100 - 1
+    else:
+        assert s['bag'] is None and 'running without a bag' in r.stderr
+    assert wall < 120
+
+
+def test_bringup_table_and_ctrl_c(tmp_path):
+    domain = new_domain()
+    p = subprocess.Popen(BRINGUP + ['--output', str(tmp_path / 'a'), '--domain-id', str(domain),
+                                    '--objective', 'efficiency', '--real-time-factor', '1'],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ros_environment(domain),
+                         cwd=str(ROOT), start_new_session=True)
+    # interrupt while it swims (or optimizes): it stops its children and exits without a traceback
+    time.sleep(6.0)
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=60)
+    assert p.returncode == 130, out + err
+    assert 'Traceback' not in err, err
+    pids = [int(x) for x in re.findall(r'\(pid (\d+)\)', err)]
+    assert len(pids) >= 2, err
+    time.sleep(0.5)
+    for pid in pids:
+        with pytest.raises(ProcessLookupError):
+            os.kill(pid, 0)
+
+    r = subprocess.run(BRINGUP + ['--stiffness', '-1'], capture_output=True, text=True, timeout=60,
+                       env=ros_environment(domain))
+    assert r.returncode == 2 and '--stiffness must be > 0' in r.stderr and 'Traceback' not in r.stderr
