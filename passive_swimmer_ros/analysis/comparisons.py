@@ -42,7 +42,7 @@ LIMIT_CYCLE_AMPLITUDES = (0.5, 1.0, 1.5)
 LIMIT_CYCLE_FREQUENCY_FACTORS = (1.0, 3.0)      # drive frequency / corner frequency
 BODE_INSET_FACTORS = (0.1, 0.3, 1.0, 3.0, 10.0)  # inset frequency / corner frequency
 SWIMMER_CHOICES = ('purcell', 'tlink', 'both')
-_GAUSS = np.polynomial.legendre.leggauss(32)
+_GAUSS = np.polynomial.legendre.leggauss(16)   # exact to ~1e-15 for |alpha| <= 2.6 (checked vs 32)
 
 
 class AnalysisError(RuntimeError):

@@ -1,0 +1,86 @@
+"""`passive-swimmer compare` / `figures` (analysis.cli.main), with reduced fast options."""
+import argparse
+import json
+import os
+
+import pytest
+
+from passive_swimmer_ros.analysis import cli
+
+FAST = ['--quick', '--waypoints', '48', '--frequencies', '5', '--scales', '0.5,1.0', '--quiet']
+
+
+def test_figures_writes_pngs_and_reports(tmp_path, capsys):
+    out = tmp_path / 'figs'
+    rc = cli.main(['figures', '--swimmer', 'purcell', '--out', str(out)] + FAST)
+    captured = capsys.readouterr()
+    assert rc == 0, captured.err
+    names = sorted(os.listdir(out))
+    expected = [f'{stem}_purcell.png' for stem in ('bode', 'ccf_gaits', 'fig12', 'limit_cycles', 'power')]
+    for name in expected:
+        assert name in names
+        data = (out / name).read_bytes()
+        assert data[:8] == b'\x89PNG\r\n\x1a\n' and len(data) > 20_000
+    assert 'report.md' in names and 'report.json' in names
+    report = json.loads((out / 'report.json').read_text())
+    d = report['swimmers']['purcell']
+    assert sorted(report['figures']) == expected
+    assert {'optima', 'speed_table', 'efficiency_table', 'frequency_sweeps', 'scale_sweeps', 'claims', 'bode',
+            'limit_cycles', 'ccf_map'} <= set(d)
+    assert not any(k.startswith('_') for k in d['optima']['speed'])          # plot samples stay private
+    assert d['constant_ccf_value_middle_frame'] == pytest.approx(-5 / 243)
+    md = (out / 'report.md').read_text()
+    assert 'Speed at power levels' in md and 'ccf_gaits_purcell.png' in md
+    assert f"{d['speed_table']['passive_power']:.4g}" in md
+    # every limit cycle of the transient converged onto the exact limit cycle, and the linear model is close
+    for case in d['limit_cycles']['cases']:
+        assert case['transient_last_cycle_deviation'] < 1e-3
+        assert case['relative_alpha2_error_linear'] < 0.25
+    assert str(out / 'report.md') in captured.out
+
+
+def test_compare_json_and_text(capsys):
+    rc = cli.main(['compare', '--swimmer', 'tlink', '--json'] + FAST)
+    captured = capsys.readouterr()
+    assert rc == 0, captured.err
+    data = json.loads(captured.out)
+    t = data['swimmers']['tlink']
+    assert t['speed_table']['rows'][1]['fully_actuated_optimal'] >= t['speed_table']['rows'][1]['passive']
+    assert data['options']['quick'] is True
+    rc = cli.main(['compare', '--swimmer', 'tlink'] + FAST)
+    captured = capsys.readouterr()
+    assert rc == 0
+    assert 'Speed at power levels' in captured.out and 'T-link swimmer' in captured.out
+
+
+@pytest.mark.parametrize('argv, word', [
+    (['compare', '--swimmer', 'eel'], 'swimmer'),
+    (['compare', '--stiffness', '-1'], 'stiffness'),
+    (['compare', '--frame', 'nowhere'], 'frame'),
+    (['compare', '--fourier-order', '0'], 'fourier-order'),
+    (['compare', '--joint-limit', '9'], 'joint-limit'),
+    (['compare', '--frequencies', '1'], 'frequencies'),
+])
+def test_bad_parameters_give_one_line_and_exit_2(capsys, argv, word):
+    rc = cli.main(argv + ['--quiet'])
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert word in err and 'Traceback' not in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_figures_out_is_a_file(tmp_path, capsys):
+    f = tmp_path / 'file'
+    f.write_text('x')
+    rc = cli.main(['figures', '--out', str(f), '--quiet'])
+    err = capsys.readouterr().err
+    assert rc == 2 and 'not a directory' in err and len(err.strip().splitlines()) == 1
+
+
+def test_register_adds_subcommands_with_func():
+    parser = argparse.ArgumentParser()
+    sub = parser.add_subparsers(dest='command')
+    cli.register(sub)
+    for name in ('compare', 'figures'):
+        args = parser.parse_args([name] + (['--out', 'x'] if name == 'figures' else []))
+        assert callable(args.func)
