@@ -1,0 +1,146 @@
+"""QoS profiles as rosbag2 (Jazzy, metadata version 9) stores them.
+
+rosbag2 records, per topic, the QoS profiles *offered* by the publishers it found
+(``offered_qos_profiles``).  In metadata.yaml version 9 they are a YAML list of maps with the
+policies as lower-case names; in each MCAP channel's metadata the same list is one YAML string
+(``rosbag2_storage/src/rosbag2_storage/qos.cpp``: ``serialize_rclcpp_qos_vector``)::
+
+    - history: unknown
+      depth: 0
+      reliability: reliable
+      durability: transient_local
+      deadline:
+        sec: 9223372036
+        nsec: 854775807
+      ...
+
+Profiles discovered from publishers carry history ``unknown`` and depth 0 (DDS does not
+advertise them).  Durations are (sec, nsec); "infinite" is RMW_DURATION_INFINITE,
+(9223372036, 854775807).  Both places must describe the same profiles: the ``rosbags``
+reader matches a directory's topics to the MCAP channels by them.
+
+No rclpy here (see :mod:`passive_swimmer_ros.bag.ros_interop` for the conversions).
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Any, Iterable
+
+import yaml
+
+from .errors import BagError
+
+INFINITE = (9223372036, 854775807)
+"""RMW_DURATION_INFINITE as (sec, nsec)."""
+
+HISTORY = ('system_default', 'keep_last', 'keep_all', 'unknown')
+RELIABILITY = ('system_default', 'reliable', 'best_effort', 'unknown', 'best_available')
+DURABILITY = ('system_default', 'transient_local', 'volatile', 'unknown', 'best_available')
+LIVELINESS = ('system_default', 'automatic', 'manual_by_node', 'manual_by_topic', 'unknown',
+              'best_available')
+# Metadata version <= 8 stored the policies as the rmw enum integers (index in these tuples).
+
+_POLICIES = {'history': HISTORY, 'reliability': RELIABILITY, 'durability': DURABILITY,
+             'liveliness': LIVELINESS}
+_DURATIONS = ('deadline', 'lifespan', 'liveliness_lease_duration')
+
+
+@dataclass(frozen=True)
+class QosProfile:
+    """One offered QoS profile, in rosbag2's vocabulary."""
+
+    history: str = 'unknown'
+    depth: int = 0
+    reliability: str = 'reliable'
+    durability: str = 'volatile'
+    deadline: tuple[int, int] = INFINITE
+    lifespan: tuple[int, int] = INFINITE
+    liveliness: str = 'automatic'
+    liveliness_lease_duration: tuple[int, int] = INFINITE
+    avoid_ros_namespace_conventions: bool = False
+
+    @property
+    def latched(self) -> bool:
+        """TRANSIENT_LOCAL: late subscribers get the last messages ("latched" topics)."""
+        return self.durability == 'transient_local'
+
+    def to_dict(self) -> dict[str, Any]:
+        """The map rosbag2 writes (keys in rosbag2's order)."""
+        out = asdict(self)
+        for key in _DURATIONS:
+            sec, nsec = out[key]
+            out[key] = {'sec': int(sec), 'nsec': int(nsec)}
+        return out
+
+    @classmethod
+    def from_dict(cls, item: dict[str, Any]) -> 'QosProfile':
+        """Parse one profile of metadata version 4-9 (policies as names or rmw integers)."""
+        try:
+            values: dict[str, Any] = {'depth': int(item.get('depth', 0)),
+                                      'avoid_ros_namespace_conventions':
+                                      bool(item.get('avoid_ros_namespace_conventions', False))}
+            for key, names in _POLICIES.items():
+                values[key] = _policy_name(item.get(key, 'unknown'), names)
+            for key in _DURATIONS:
+                value = item.get(key, {'sec': INFINITE[0], 'nsec': INFINITE[1]})
+                values[key] = (int(value['sec']), int(value['nsec']))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise BagError(f'invalid QoS profile {item!r}: {exc}') from None
+        return cls(**values)
+
+
+def _policy_name(value: Any, names: tuple) -> str:
+    if isinstance(value, bool):
+        raise ValueError(f'{value!r} is not a QoS policy')
+    if isinstance(value, int):
+        if 0 <= value < len(names):
+            return names[value]
+        return 'unknown'
+    text = str(value).strip().lower()
+    return text if text in names else 'unknown'
+
+
+class _RosbagDumper(yaml.SafeDumper):
+    """PyYAML dumper that indents block sequences inside maps, as yaml-cpp (rosbag2) does."""
+
+    def increase_indent(self, flow: bool = False, indentless: bool = False):
+        return super().increase_indent(flow, False)
+
+
+def _represent_str(dumper: yaml.SafeDumper, value: str):
+    # yaml-cpp writes the empty string as "" (PyYAML's default is '').
+    style = '"' if value == '' else None
+    return dumper.represent_scalar('tag:yaml.org,2002:str', value, style=style)
+
+
+_RosbagDumper.add_representer(str, _represent_str)
+
+
+def dump_yaml(data: Any) -> str:
+    """YAML text laid out like rosbag2's yaml-cpp output (block style, key order kept)."""
+    return yaml.dump(data, Dumper=_RosbagDumper, default_flow_style=False, sort_keys=False,
+                     allow_unicode=True, width=1 << 30)
+
+
+def profiles_to_yaml(profiles: Iterable[QosProfile]) -> str:
+    """The MCAP channel metadata value ``offered_qos_profiles`` (a YAML sequence, '[]' if empty)."""
+    items = [p.to_dict() for p in profiles]
+    if not items:
+        return '[]'
+    return dump_yaml(items).rstrip('\n')
+
+
+def parse_profiles(value: Any) -> tuple[QosProfile, ...]:
+    """Profiles from metadata.yaml (a list, or a YAML string for versions <= 8) or a channel."""
+    if value is None or value == '':
+        return ()
+    if isinstance(value, str):
+        try:
+            value = yaml.safe_load(value)
+        except yaml.YAMLError as exc:
+            raise BagError(f'invalid offered_qos_profiles YAML: {exc}') from None
+        if value is None:
+            return ()
+    if not isinstance(value, list):
+        raise BagError(f'offered_qos_profiles must be a list, got {type(value).__name__}')
+    return tuple(QosProfile.from_dict(item) for item in value)
