@@ -87,7 +87,10 @@ def figure_ccf_gaits(d, path):
                 color='k', lw=1.6, zorder=3)
         _arrow(ax, np.asarray(fa['_alpha1']), np.asarray(fa['_alpha2']), 'k')
         _power_line(ax, a1, a2, o['_power_actuator'])
-        _arrow(ax, a1, a2, 'darkred', j=int(np.argmin(np.abs(o['_power_actuator']))))
+        span = max(np.ptp(a1), np.ptp(a2))
+        if span >= 0.1 * (g[-1] - g[0]):
+            pw = np.abs(np.asarray(o['_power_actuator']))
+            _arrow(ax, a1, a2, 'darkred', j=int(np.argmin(np.abs(pw - np.quantile(pw, 0.35)))))
         ax.set_xlim(g[0], g[-1])
         ax.set_ylim(g[0], g[-1])
         ax.set_xlabel(r'$\alpha_1$ (driven joint) [rad]')
@@ -99,10 +102,9 @@ def figure_ccf_gaits(d, path):
             txt = (f"passive: T = {o['period']:.3g} s, efficiency {o['efficiency']:.4g}, max|α| = "
                    f"{max(o['max_abs_alpha']):.3g} rad\nfully actuated: g_x/s = {fa['displacement_per_path_length']:.4g}")
         ax.set_title(f'{label} gaits, {_name(d)} swimmer\n{txt}', fontsize=10)
-        span = max(np.ptp(a1), np.ptp(a2))
         if span < 0.1 * (g[-1] - g[0]):
             # the passive optimum is tiny: zoomed inset around it
-            ins = ax.inset_axes([0.02, 0.70, 0.28, 0.28])
+            ins = ax.inset_axes([0.02, 0.68, 0.34, 0.30])
             c1, c2 = 0.5 * (a1.max() + a1.min()), 0.5 * (a2.max() + a2.min())
             h = 0.65 * max(span, 1e-12)
             ins.set_facecolor(im.cmap(im.norm(float(np.interp(0, g, D[:, len(g) // 2])))))
@@ -115,7 +117,7 @@ def figure_ccf_gaits(d, path):
             ins.set_yticks([])
             ins.text(0.5, 0.03, f'passive gait, zoom ×{(g[-1] - g[0]) / (2 * h):.0f}\n'
                      f'|α₁| ≤ {np.abs(a1).max():.2g}, |α₂| ≤ {np.abs(a2).max():.2g} rad',
-                     transform=ins.transAxes, ha='center', va='bottom', fontsize=7)
+                     transform=ins.transAxes, ha='center', va='bottom', fontsize=6.5)
     cb = fig.colorbar(im, cax=cax)
     cb.set_label(r'$D(-A)_x$, ' + d['frame'] + ' frame [body lengths / rad$^2$]')
     handles = [Line2D([], [], color=PASSIVE, lw=4, label='passive optimum (line width ∝ |actuator power α̇₁τ₁|)'),
@@ -334,12 +336,14 @@ def figure_fig12(d, path):
         ec = np.maximum(np.abs(np.asarray(s['relative_error_constant_ccf'], float)) * 100, 1e-9)
         ax.semilogy(x, ei, 'o' + sty, color=PASSIVE, mfc='none', lw=1.0, label=f'CCF integral, {lab}')
         ax.semilogy(x, ec, sty, color='k', lw=1.4, label=f'constant CCF, {lab}')
+    lo, hi = ax.get_ylim()
+    ax.set_ylim(lo / 30, hi * 3)     # room for the legend below the curves
     ax.set_title('(f) prediction error of the displacement per cycle', fontsize=10)
     ax.set_xlabel('drive scale factor')
     ax.set_ylabel('|prediction / exact − 1| [%]')
     for a in axes.ravel():
         a.grid(True, which='both', lw=0.3, alpha=0.6)
-        a.legend(fontsize=7, loc='best')
+        a.legend(fontsize=7, loc='lower right' if a is axes[1, 2] else 'best', ncol=2 if a is axes[1, 2] else 1)
         if a is not axes[1, 2]:
             a.ticklabel_format(axis='y', style='sci', scilimits=(-3, 3))
     fig.suptitle(f'Exact simulation vs CCF predictions (cf. paper Fig. 12), {_name(d)} swimmer ({_sub(d)})',
