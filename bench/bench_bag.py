@@ -1,0 +1,121 @@
+#!/usr/bin/env python3
+"""Benchmark: sustained recording of sensor_msgs/JointState from another process on loopback.
+
+Prints, in one run on this machine:
+
+1. the ceiling: how fast one Python process publishes serialized JointState messages (raw
+   CDR bytes, ``Publisher.publish(bytes)``) with the recorder subscribed and the publisher
+   unthrottled, and what the recorder kept of that flood;
+2. sustained recording at fixed rates (default 20k, 30k, 40k messages/s, 100k messages
+   each): messages published, recorded, lost (gaps in the numbered stream), duplicates, and
+   MB/s written to the bag.
+
+Every process runs with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and its own ROS_DOMAIN_ID.
+Publisher QoS: RELIABLE, KEEP_LAST 1000 (the simulator's joint_states QoS).
+
+    python bench/bench_bag.py [--rates 20000,30000,40000] [--count 100000] [--compression none]
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+
+def ros_env(domain: int) -> dict:
+    env = dict(os.environ)
+    ament = [p for p in env.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
+    if sys.prefix not in ament:
+        ament.insert(0, sys.prefix)
+    env.update(AMENT_PREFIX_PATH=os.pathsep.join(ament), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               ROS_DOMAIN_ID=str(domain), PYTHONUNBUFFERED='1')
+    env['PYTHONPATH'] = os.pathsep.join([str(ROOT)] + [p for p in env.get('PYTHONPATH', '').split(os.pathsep) if p])
+    return env
+
+
+def run_case(rate: float, count: int, domain: int, workdir: Path, compression: str) -> dict:
+    """One recorder + one loadgen; returns the figures."""
+    from passive_swimmer_ros.bag.loadgen import stamp_index
+    from passive_swimmer_ros.bag.reader import BagReader
+
+    env = ros_env(domain)
+    bag_dir = workdir / f'bench_{int(rate)}_{domain}'
+    recorder = subprocess.Popen(
+        [sys.executable, '-m', 'passive_swimmer_ros.nodes.bag_recorder', '-o', str(bag_dir),
+         '--compression', compression, '--queue-depth', os.environ.get('BENCH_QUEUE_DEPTH', '1000'), 'joint_states'],
+        env=env, cwd=str(ROOT), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        loadgen = subprocess.run(
+            [sys.executable, '-m', 'passive_swimmer_ros.bag.loadgen', '--topic', 'joint_states',
+             '--count', str(count), '--rate', str(rate), '--depth', '1000', '--wait-timeout', '60'],
+            env=env, cwd=str(ROOT), capture_output=True, text=True, timeout=600)
+        done = [line for line in loadgen.stdout.splitlines() if line.startswith('DONE')]
+        if loadgen.returncode != 0 or not done:
+            raise RuntimeError(f'loadgen failed: {loadgen.stdout}{loadgen.stderr}')
+        _, published, seconds, pub_rate = done[0].split()
+        recorder.send_signal(signal.SIGINT)
+        out, _ = recorder.communicate(timeout=60)
+        if recorder.returncode != 0:
+            raise RuntimeError(f'recorder failed ({recorder.returncode}): {out}')
+    finally:
+        if recorder.poll() is None:
+            recorder.kill()
+            recorder.wait()
+    with BagReader(bag_dir) as bag:
+        times, indices = [], []
+        for msg in bag.messages(topics=['/joint_states']):
+            times.append(msg.log_time)
+            indices.append(stamp_index(msg.data))
+        size = bag.size
+    seen = set(indices)
+    span = (times[-1] - times[0]) / 1e9 if len(times) > 1 else float('nan')
+    shutil.rmtree(bag_dir, ignore_errors=True)
+    return {'target': rate, 'published': int(published), 'publish_s': float(seconds),
+            'publish_rate': float(pub_rate), 'recorded': len(indices),
+            'lost': int(published) - len(seen), 'duplicates': len(indices) - len(seen),
+            'record_rate': len(indices) / span if span == span and span > 0 else float('nan'),
+            'mb': size / 1e6, 'mb_per_s': size / 1e6 / span if span == span and span > 0 else float('nan')}
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
+    parser.add_argument('--rates', default='20000,30000,40000')
+    parser.add_argument('--count', type=int, default=100_000)
+    parser.add_argument('--compression', choices=('none', 'zstd'), default='none')
+    parser.add_argument('--domain', type=int, default=190)
+    args = parser.parse_args()
+    rates = [float(r) for r in args.rates.split(',') if r.strip()]
+    workdir = Path(tempfile.mkdtemp(prefix='bench_bag_'))
+    print(f'bench_bag: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}, '
+          f'compression {args.compression}, JointState of 2 joints (~150 bytes CDR)')
+    print(f'{"case":>16} {"published":>9} {"pub msg/s":>10} {"recorded":>9} {"lost":>5} {"dup":>4} '
+          f'{"rec msg/s":>10} {"MB":>7} {"MB/s":>6}')
+    ok = True
+    try:
+        cases = [('ceiling (flood)', 0.0)] + [(f'{r / 1000:g}k msg/s', r) for r in rates]
+        for i, (label, rate) in enumerate(cases):
+            r = run_case(rate, args.count, args.domain + i, workdir, args.compression)
+            print(f'{label:>16} {r["published"]:>9} {r["publish_rate"]:>10.0f} {r["recorded"]:>9} '
+                  f'{r["lost"]:>5} {r["duplicates"]:>4} {r["record_rate"]:>10.0f} {r["mb"]:>7.2f} '
+                  f'{r["mb_per_s"]:>6.2f}', flush=True)
+            if rate and rate <= 20000 and (r['lost'] or r['duplicates']):
+                ok = False
+    finally:
+        shutil.rmtree(workdir, ignore_errors=True)
+    print('ceiling: one publisher process flat out (its rate is the most this machine can offer); '
+          'lost = published - distinct recorded')
+    print('target met: >= 20000 msg/s with zero loss' if ok else 'target NOT met at 20000 msg/s')
+    return 0 if ok else 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,137 @@
+"""rclpy side of the bag tools: message classes, QoS conversions, rosbag2's QoS adaptation.
+
+Kept apart from the writer (which must not need rclpy).  The QoS rules are rosbag2's
+(``rosbag2_storage/src/rosbag2_storage/qos.cpp``):
+
+* recording (:func:`subscription_qos`): RELIABLE only if every publisher offers RELIABLE,
+  TRANSIENT_LOCAL only if every publisher offers it (so latched messages are received), the
+  other policies left at their defaults, which are compatible with any publisher;
+* playback (:func:`playback_qos`): the recorded profile when all recorded publishers offered
+  the same compatibility-relevant policies, with a KEEP_LAST history; otherwise the defaults.
+"""
+from __future__ import annotations
+
+import importlib
+from typing import Iterable, Sequence
+
+from rclpy.duration import Duration, Infinite
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
+                       ReliabilityPolicy)
+
+from .errors import BagError
+from .qos import INFINITE, QosProfile as BagQos
+from .schema import normalize_type_name
+
+_INFINITE_NS = Infinite.nanoseconds
+
+
+def import_message_type(type_name: str):
+    """The Python class of a ROS message type ('pkg/msg/Type'); BagError if not installed."""
+    full = normalize_type_name(type_name)
+    package, namespace, name = full.split('/')
+    try:
+        module = importlib.import_module(f'{package}.{namespace}')
+        cls = getattr(module, name)
+    except (ImportError, AttributeError) as exc:
+        raise BagError(f'unknown message type {full}: its Python package is not installed '
+                       f'({type(exc).__name__}: {exc})') from None
+    if not hasattr(cls, '_TYPE_SUPPORT') and not hasattr(type(cls), '__import_type_support__'):
+        raise BagError(f'{full} is not a ROS message class')
+    return cls
+
+
+def _duration_pair(duration: Duration) -> tuple[int, int]:
+    ns = int(duration.nanoseconds)
+    if ns >= _INFINITE_NS or ns < 0:
+        return INFINITE
+    return ns // 1_000_000_000, ns % 1_000_000_000
+
+
+def _pair_duration(pair: tuple[int, int]) -> Duration | None:
+    """None for infinite (leave the rclpy default)."""
+    if tuple(pair) == INFINITE:
+        return None
+    return Duration(seconds=int(pair[0]), nanoseconds=int(pair[1]))
+
+
+def bag_qos_from_rclpy(profile: QoSProfile) -> BagQos:
+    """A publisher's offered profile (from get_publishers_info_by_topic) in rosbag2 form."""
+    return BagQos(
+        history=profile.history.name.lower(), depth=int(profile.depth),
+        reliability=profile.reliability.name.lower(), durability=profile.durability.name.lower(),
+        deadline=_duration_pair(profile.deadline), lifespan=_duration_pair(profile.lifespan),
+        liveliness=profile.liveliness.name.lower(),
+        liveliness_lease_duration=_duration_pair(profile.liveliness_lease_duration),
+        avoid_ros_namespace_conventions=bool(profile.avoid_ros_namespace_conventions))
+
+
+def subscription_qos(offered: Sequence[BagQos], depth: int) -> QoSProfile:
+    """rosbag2's adapt_request_to_offers, with a KEEP_LAST history of ``depth``."""
+    reliable = bool(offered) and all(p.reliability == 'reliable' for p in offered)
+    latched = bool(offered) and all(p.durability == 'transient_local' for p in offered)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE if reliable or not offered else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+
+
+def mixed_qos_warning(topic: str, offered: Sequence[BagQos]) -> str | None:
+    """rosbag2's warning text when only some publishers are reliable / latched."""
+    reliable = sum(p.reliability == 'reliable' for p in offered)
+    latched = sum(p.durability == 'transient_local' for p in offered)
+    parts = []
+    if 0 < reliable < len(offered):
+        parts.append('some, but not all, publishers offer RELIABLE: subscribing BEST_EFFORT, '
+                     'messages from reliable publishers may be dropped')
+    if 0 < latched < len(offered):
+        parts.append('some, but not all, publishers offer TRANSIENT_LOCAL: subscribing VOLATILE, '
+                     'previously published latched messages are not received')
+    return f'{topic}: ' + '; '.join(parts) if parts else None
+
+
+def _same_compatibility(profiles: Sequence[BagQos]) -> bool:
+    first = profiles[0]
+    return all((p.reliability, p.durability, p.deadline, p.liveliness, p.liveliness_lease_duration)
+               == (first.reliability, first.durability, first.deadline, first.liveliness,
+                   first.liveliness_lease_duration) for p in profiles[1:])
+
+
+def playback_qos(recorded: Sequence[BagQos], depth: int) -> QoSProfile:
+    """rosbag2's adapt_offer_to_recorded_offers, with a KEEP_LAST history of ``depth``."""
+    if not recorded or not _same_compatibility(recorded):
+        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                          reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+    p = recorded[0]
+    qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                     reliability=_policy(ReliabilityPolicy, p.reliability, ReliabilityPolicy.RELIABLE),
+                     durability=_policy(DurabilityPolicy, p.durability, DurabilityPolicy.VOLATILE))
+    deadline, lifespan = _pair_duration(p.deadline), _pair_duration(p.lifespan)
+    lease = _pair_duration(p.liveliness_lease_duration)
+    if deadline is not None:
+        qos.deadline = deadline
+    if lifespan is not None:
+        qos.lifespan = lifespan
+    if lease is not None:
+        qos.liveliness_lease_duration = lease
+    liveliness = _policy(LivelinessPolicy, p.liveliness, None)
+    if liveliness is not None:
+        qos.liveliness = liveliness
+    return qos
+
+
+def _policy(enum, name: str, fallback):
+    member = getattr(enum, name.upper(), None)
+    if member is None or name in ('unknown', 'system_default', 'best_available'):
+        return fallback
+    return member
+
+
+def describe_qos(qos: QoSProfile) -> str:
+    """'reliable, transient_local, keep_last 1000' for logs."""
+    return f'{qos.reliability.name.lower()}, {qos.durability.name.lower()}, ' \
+           f'{qos.history.name.lower()} {qos.depth}'
+
+
+def offered_profiles(endpoints: Iterable) -> tuple[BagQos, ...]:
+    """Offered profiles of the PUBLISHER endpoints of get_publishers_info_by_topic()."""
+    return tuple(bag_qos_from_rclpy(e.qos_profile) for e in endpoints)

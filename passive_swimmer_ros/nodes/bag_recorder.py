@@ -1,0 +1,441 @@
+"""bag_recorder: record topics as raw CDR into a rosbag2 (Jazzy, MCAP) bag directory.
+
+Usage (both forms may be mixed; a flag given here wins over the same ``-p`` parameter)::
+
+    bag_recorder [-o DIR] [--compression zstd] [--max-bag-size BYTES] [--max-bag-duration S]
+                 [topic ...] [--ros-args -p topics:="[joint_states, pose]" -p output:=DIR ...]
+
+Parameters (read-only: fixed for the whole recording):
+  topics             string array; empty = every topic, including those that appear later
+  output             bag directory (default bags/rosbag2_YYYY_MM_DD-HH_MM_SS)
+  compression        none | zstd (MCAP chunk compression)
+  max_bag_size       split into <name>_1.mcap, ... after this many bytes (0 = never)
+  max_bag_duration   split after this many seconds of recording per file (0 = never)
+  flush_interval     seconds between chunk flushes to disk (what a SIGKILL can lose at most)
+  queue_depth        KEEP_LAST depth of each subscription
+  discovery_interval seconds between checks for new topics and publishers
+
+Service ``~/stop`` (std_srvs/srv/Trigger): drain, finalise the bag and metadata.yaml, answer with
+the bag path and message count, then exit.  SIGINT / SIGTERM do the same without the answer.
+
+How it keeps up: messages are taken from the subscriptions as serialized bytes by the node's
+own loop (an rclpy wait set over the recording subscriptions, drained completely on every
+wake-up) and appended to the open MCAP chunk with one ``struct.pack``; the rclpy executor only
+serves the services and parameters, between drains.  The recording subscriptions are in a
+callback group no executor runs.
+"""
+from __future__ import annotations
+
+import argparse
+import contextlib
+import signal
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+from rclpy.callback_groups import CallbackGroup
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
+from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
+from rclpy.utilities import remove_ros_args
+from std_srvs.srv import Trigger
+
+from passive_swimmer_ros.bag.errors import BagError
+from passive_swimmer_ros.bag.metadata import TopicInfo
+from passive_swimmer_ros.bag.ros_interop import (describe_qos, import_message_type, mixed_qos_warning,
+                                                 offered_profiles, subscription_qos)
+from passive_swimmer_ros.bag.schema import message_definition
+from passive_swimmer_ros.bag.writer import BagWriter, validate_options
+from passive_swimmer_ros.nodes.common import ParameterSet, ParamSpec, StartupError, ensure_ament_prefix
+
+NODE_NAME = 'bag_recorder'
+WAIT_TIMEOUT_NS = 20_000_000          # a wake-up at least every 20 ms for services and signals
+SERVICE_PERIOD = 0.02                 # s between executor turns (services, parameters)
+BATCH_TARGET = 100                    # a drain taking fewer messages is followed by ...
+BATCH_PAUSE = 0.001                   # ... this pause (s); queue_depth must cover it
+MAX_TAKE_PER_TOPIC = 5000             # per drain pass, so one busy topic cannot starve the others
+STOP_QUIET = 0.05                     # s without messages that ends the final drain ...
+STOP_MAX_DRAIN = 0.5                  # ... or at most this long after a stop was asked for
+
+PARAMS: tuple[ParamSpec, ...] = (
+    ParamSpec('output', '', 'Bag directory to create (must not exist or be empty). Empty: '
+              'bags/rosbag2_YYYY_MM_DD-HH_MM_SS under the working directory.', 'string', read_only=True),
+    ParamSpec('compression', 'none', 'MCAP chunk compression.', 'string', choices=('none', 'zstd'),
+              read_only=True),
+    ParamSpec('max_bag_size', 0, 'Split the bag into a new MCAP file when the current one reaches '
+              'this many bytes (0 = never; otherwise at least 65536).', 'int', lo=0, hi=2 ** 62,
+              read_only=True),
+    ParamSpec('max_bag_duration', 0.0, 'Split the bag into a new MCAP file after this many seconds '
+              'of messages in the current one (0 = never).', 'double', lo=0.0, hi=1e9, read_only=True),
+    ParamSpec('flush_interval', 1.0, 'Seconds between writes of the open chunk to disk: at most '
+              'this much recording is lost if the recorder is killed (SIGKILL).', 'double',
+              lo=0.01, hi=3600.0, read_only=True),
+    ParamSpec('queue_depth', 1000, 'KEEP_LAST depth of every recording subscription.', 'int',
+              lo=1, hi=1_000_000, read_only=True),
+    ParamSpec('discovery_interval', 0.1, 'Seconds between checks for new topics and publishers.',
+              'double', lo=0.01, hi=60.0, read_only=True),
+)
+
+
+class _NeverExecuted(CallbackGroup):
+    """Callback group of the recording subscriptions: executors leave them to the node's loop."""
+
+    def can_execute(self, entity) -> bool:
+        return False
+
+    def beginning_execution(self, entity) -> bool:
+        return False
+
+    def ending_execution(self, entity) -> None:
+        pass
+
+
+@dataclass
+class RecordedTopic:
+    """One topic being recorded."""
+
+    name: str
+    type: str
+    topic_id: int                 # BagWriter topic id (= MCAP channel id)
+    msg_class: type
+    subscription: object
+    count: int = 0
+    take: object = field(default=None, repr=False)
+
+
+def default_output(now: float | None = None) -> str:
+    return str(Path('bags') / time.strftime('rosbag2_%Y_%m_%d-%H_%M_%S', time.localtime(now)))
+
+
+class BagRecorder(Node):
+    """The recorder node; :meth:`run` records until stopped."""
+
+    def __init__(self, node_name: str = NODE_NAME, **kwargs):
+        super().__init__(node_name, **kwargs)
+        self._params = ParameterSet(self, PARAMS)
+        values = self._params.values
+        topics_param = self.declare_parameter(
+            'topics', Parameter.Type.STRING_ARRAY,
+            ParameterDescriptor(name='topics', type=ParameterType.PARAMETER_STRING_ARRAY, read_only=True,
+                                description='Topics to record (relative names are resolved in the '
+                                            'node namespace); empty = every topic, also those that '
+                                            'appear later.'))
+        requested = [t.strip() for t in (topics_param.value or []) if t and t.strip()]
+        try:
+            self._requested = {self.resolve_topic_name(t) for t in requested}
+        except Exception as exc:  # rclpy raises several kinds for a bad name
+            raise StartupError(f'bad topic name in topics {requested}: {exc}') from None
+        try:
+            validate_options(values['compression'], values['max_bag_size'], values['max_bag_duration'])
+        except BagError as exc:
+            raise StartupError(str(exc)) from None
+        self._depth = values['queue_depth']
+        self._never = _NeverExecuted()
+        self._topics: list[RecordedTopic] = []
+        self._recorded: dict[str, RecordedTopic] = {}
+        self._ignored: dict[str, str] = {}     # topic -> reason (warned once)
+        self._waiting_logged: set[str] = set()
+        self._stop_requested = False
+        self._finished = False
+        self._summary = ''
+        self._wait_set = None
+        self._handles = contextlib.ExitStack()
+        self._wait_set_dirty = True
+
+        initial = self._check_initial_topics()          # errors before anything is created
+        output = values['output'] or default_output()
+        try:
+            self.bag = BagWriter(output, compression=values['compression'],
+                                 max_bag_size=values['max_bag_size'],
+                                 max_bag_duration=values['max_bag_duration'])
+        except BagError as exc:
+            raise StartupError(str(exc)) from None
+        self.get_logger().info(
+            f'recording to {self.bag.path} ({"topics " + ", ".join(sorted(self._requested)) if self._requested else "all topics"}; '
+            f'compression {values["compression"]}, flush every {values["flush_interval"]:g} s)')
+        for name, type_name in initial:
+            self._subscribe(name, type_name)
+        self._stop_service = self.create_service(Trigger, '~/stop', self._on_stop)
+
+    # ------------------------------------------------------------------ discovery
+    def _check_initial_topics(self) -> list[tuple[str, str]]:
+        """Requested topics already in the graph: their type must be known (else StartupError)."""
+        found = []
+        graph = dict(self.get_topic_names_and_types())
+        for name in sorted(self._requested):
+            types = graph.get(name)
+            if not types:
+                continue
+            if len(types) != 1:
+                raise StartupError(f'topic {name} has several types {types}; cannot record it')
+            try:
+                import_message_type(types[0])
+                message_definition(types[0])
+            except BagError as exc:
+                raise StartupError(f'cannot record {name}: {exc}') from None
+            found.append((name, types[0]))
+        return found
+
+    def _wanted(self, name: str) -> bool:
+        if self._requested:
+            return name in self._requested
+        return not topic_or_service_is_hidden(name)
+
+    def discover(self) -> None:
+        """Subscribe to wanted topics that got publishers since the last check."""
+        for name, types in self.get_topic_names_and_types():
+            if name in self._recorded or name in self._ignored or not self._wanted(name):
+                continue
+            if len(types) != 1:
+                self._ignore(name, f'it has several types {types}')
+                continue
+            self._subscribe(name, types[0])
+        if self._requested:
+            for name in sorted(self._requested - set(self._recorded) - set(self._ignored)):
+                if name not in self._waiting_logged:
+                    self._waiting_logged.add(name)
+                    self.get_logger().info(f'waiting for a publisher on {name}')
+
+    def _ignore(self, name: str, reason: str) -> None:
+        self._ignored[name] = reason
+        self.get_logger().warning(f'not recording {name}: {reason}')
+
+    def _subscribe(self, name: str, type_name: str) -> None:
+        endpoints = self.get_publishers_info_by_topic(name)
+        if not endpoints:
+            return                                  # wait for a publisher: its QoS decides ours
+        try:
+            msg_class = import_message_type(type_name)
+            definition = message_definition(type_name)
+        except BagError as exc:
+            self._ignore(name, str(exc))
+            return
+        offered = offered_profiles(endpoints)
+        warning = mixed_qos_warning(name, offered)
+        if warning:
+            self.get_logger().warning(warning)
+        for endpoint in endpoints:
+            offered_hash = str(endpoint.topic_type_hash)
+            if offered_hash.startswith('RIHS01_') and offered_hash[7:].strip('0') and \
+                    offered_hash != definition.type_hash:
+                self.get_logger().warning(
+                    f'{name}: publisher {endpoint.node_namespace.rstrip("/")}/{endpoint.node_name} '
+                    f'offers type hash {offered_hash}, the installed {type_name} is '
+                    f'{definition.type_hash}; recording with the installed definition')
+                break
+        qos = subscription_qos(offered, self._depth)
+        subscription = self.create_subscription(msg_class, name, _no_callback, qos,
+                                                callback_group=self._never, raw=True)
+        topic_id = self.bag.add_topic(TopicInfo(name, definition.type_name, offered, definition.type_hash),
+                                      definition)
+        topic = RecordedTopic(name, definition.type_name, topic_id, msg_class, subscription)
+        topic.take = subscription.handle.take_message
+        self._topics.append(topic)
+        self._recorded[name] = topic
+        self._wait_set_dirty = True
+        self.get_logger().info(f'recording {name} [{definition.type_name}] ({describe_qos(qos)})')
+
+    # ------------------------------------------------------------------ the loop
+    def _rebuild_wait_set(self) -> None:
+        self._handles.close()
+        self._handles = contextlib.ExitStack()
+        for topic in self._topics:
+            self._handles.enter_context(topic.subscription.handle)
+        self._handles.enter_context(self.context.handle)
+        self._wait_set = _rclpy.WaitSet(len(self._topics), 0, 0, 0, 0, 0, self.context.handle)
+        self._wait_set_dirty = False
+
+    def _wait(self, timeout_ns: int) -> None:
+        if self._wait_set_dirty:
+            self._rebuild_wait_set()
+        wait_set = self._wait_set
+        if not self._topics:
+            time.sleep(timeout_ns / 1e9)
+            return
+        wait_set.clear_entities()
+        for topic in self._topics:
+            wait_set.add_subscription(topic.subscription.handle)
+        wait_set.wait(timeout_ns)
+
+    def drain(self) -> int:
+        """Take every message the subscriptions hold and write it; returns how many."""
+        write = self.bag.write
+        now_ns = time.time_ns
+        total = 0
+        for topic in self._topics:
+            take = topic.take
+            msg_class = topic.msg_class
+            topic_id = topic.topic_id
+            n = 0
+            while n < MAX_TAKE_PER_TOPIC:
+                item = take(msg_class, True)
+                if item is None:
+                    break
+                data, info = item
+                write(topic_id, data, info['received_timestamp'] or now_ns(),
+                      info['source_timestamp'], info['publication_sequence_number'] or 0)
+                n += 1
+            topic.count += n
+            total += n
+        return total
+
+    def run(self, executor: SingleThreadedExecutor) -> None:
+        """Record until :meth:`request_stop` (signal handler or ~/stop)."""
+        values = self._params.values
+        flush_interval = values['flush_interval']
+        discovery_interval = values['discovery_interval']
+        now = time.monotonic()
+        next_service = next_flush = next_discovery = now
+        while not self._stop_requested:
+            self._wait(WAIT_TIMEOUT_NS)
+            if 0 < self.drain() < BATCH_TARGET:
+                time.sleep(BATCH_PAUSE)     # let messages accumulate: fewer wake-ups, more CPU for DDS
+            now = time.monotonic()
+            if now >= next_service:
+                executor.spin_once(timeout_sec=0.0)
+                next_service = now + SERVICE_PERIOD
+            if now >= next_discovery:
+                self.discover()
+                next_discovery = now + discovery_interval
+            if now >= next_flush:
+                self.bag.flush()
+                next_flush = now + flush_interval
+        self.finish()
+
+    def request_stop(self) -> None:
+        self._stop_requested = True
+
+    def finish(self) -> str:
+        """Drain what is still arriving, close the bag (metadata.yaml); idempotent."""
+        if self._finished:
+            return self._summary
+        self._finished = True
+        self._stop_requested = True
+        if self._topics:
+            start = last = time.monotonic()
+            while True:
+                self._wait(WAIT_TIMEOUT_NS)
+                now = time.monotonic()
+                if self.drain():
+                    last = now
+                if now - last >= STOP_QUIET or now - start >= STOP_MAX_DRAIN:
+                    break
+        self._handles.close()
+        metadata = self.bag.close()
+        size = sum(p.stat().st_size for p in self.bag.files if p.exists())
+        self._summary = (f'bag {self.bag.path} closed: {metadata.message_count} messages on '
+                         f'{len(metadata.topics)} topics, {len(metadata.files)} file(s), '
+                         f'{size / 1e6:.2f} MB')
+        self.get_logger().info(self._summary)
+        return self._summary
+
+    def _on_stop(self, request, response):
+        response.message = self.finish()
+        response.success = True
+        return response
+
+
+def _no_callback(_msg) -> None:   # pragma: no cover - never called (see _NeverExecuted)
+    pass
+
+
+# ---------------------------------------------------------------------------------- command line
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog=NODE_NAME, formatter_class=argparse.RawDescriptionHelpFormatter,
+        description='Record ROS 2 topics as raw CDR into a rosbag2 (Jazzy, MCAP) bag directory.',
+        epilog='Also accepts --ros-args (e.g. -r __ns:=/robot -p topics:="[a, b]"); a flag given '
+               'here wins over the same -p parameter.\n\nParameters:\n'
+               + '\n'.join(f'  {s.name}: {s.description}' for s in PARAMS)
+               + '\n  topics: topics to record; empty = all topics, also those appearing later.')
+    parser.add_argument('topics', nargs='*', help='topics to record (default: all)')
+    parser.add_argument('-o', '--output', help='bag directory to create')
+    parser.add_argument('--compression', choices=('none', 'zstd'))
+    parser.add_argument('--max-bag-size', type=int, metavar='BYTES')
+    parser.add_argument('--max-bag-duration', type=float, metavar='SECONDS')
+    parser.add_argument('--flush-interval', type=float, metavar='SECONDS')
+    parser.add_argument('--queue-depth', type=int, metavar='N')
+    parser.add_argument('--discovery-interval', type=float, metavar='SECONDS')
+    return parser
+
+
+def overrides_from_cli(args: argparse.Namespace) -> list[Parameter]:
+    """Parameters for the flags that were given."""
+    out = []
+    if args.topics:
+        out.append(Parameter('topics', Parameter.Type.STRING_ARRAY, list(args.topics)))
+    for name in ('output', 'compression', 'max_bag_size', 'max_bag_duration', 'flush_interval',
+                 'queue_depth', 'discovery_interval'):
+        value = getattr(args, name)
+        if value is not None:
+            out.append(Parameter(name, value=value))
+    return out
+
+
+class _Stopper:
+    """SIGINT / SIGTERM: ask the loop to stop (it finalises the bag)."""
+
+    def __init__(self):
+        self.node: BagRecorder | None = None
+        self.signalled = False
+
+    def __call__(self, signum, frame) -> None:
+        self.signalled = True
+        if self.node is not None:
+            self.node.request_stop()
+
+
+def main(args: list[str] | None = None) -> int:
+    argv = list(sys.argv if args is None else args)
+    cli = build_parser().parse_args(remove_ros_args(argv)[1:])
+    ensure_ament_prefix()
+    stopper = _Stopper()
+    previous = {s: signal.signal(s, stopper) for s in (signal.SIGINT, signal.SIGTERM)}
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    node = executor = None
+    rc = 0
+    try:
+        node = BagRecorder(parameter_overrides=overrides_from_cli(cli))
+        stopper.node = node
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        if not stopper.signalled:
+            node.run(executor)
+        if node._stop_service is not None and not stopper.signalled:
+            _serve_for(executor, 0.3)   # let the ~/stop answer reach its client
+    except (StartupError, BagError, ValueError) as exc:
+        print(f'{NODE_NAME}: error: {exc}', file=sys.stderr)
+        rc = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        try:
+            if node is not None:
+                node.finish()
+                node.destroy_node()
+            if executor is not None:
+                executor.shutdown(timeout_sec=1.0)
+        except Exception as exc:  # noqa: BLE001 - never a traceback on the way out
+            print(f'{NODE_NAME}: error while closing: {exc}', file=sys.stderr)
+            rc = rc or 1
+        finally:
+            rclpy.try_shutdown()
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+    return rc
+
+
+def _serve_for(executor: SingleThreadedExecutor, seconds: float) -> None:
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        executor.spin_once(timeout_sec=0.05)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
