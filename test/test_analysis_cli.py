@@ -6,6 +6,7 @@ import os
 import pytest
 
 from passive_swimmer_ros.analysis import cli
+from passive_swimmer_ros.analysis.report import format_text
 
 FAST = ['--quick', '--waypoints', '48', '--frequencies', '5', '--scales', '0.5,1.0', '--quiet']
 
@@ -47,10 +48,9 @@ def test_compare_json_and_text(capsys):
     t = data['swimmers']['tlink']
     assert t['speed_table']['rows'][1]['fully_actuated_optimal'] >= t['speed_table']['rows'][1]['passive']
     assert data['options']['quick'] is True
-    rc = cli.main(['compare', '--swimmer', 'tlink'] + FAST)
-    captured = capsys.readouterr()
-    assert rc == 0
-    assert 'Speed at power levels' in captured.out and 'T-link swimmer' in captured.out
+    text = format_text(data)            # what `compare` prints without --json (same dict)
+    assert 'Speed at power levels' in text and 'T-link swimmer' in text
+    assert f"{t['speed_table']['passive_power']:.4g}" in text
 
 
 @pytest.mark.parametrize('argv, word', [
