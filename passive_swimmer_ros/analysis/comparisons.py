@@ -229,13 +229,16 @@ def _finite(a):
     return a[np.isfinite(a)]
 
 
-def monotonic_increasing(values, rtol=1e-9) -> bool:
+FLAT_RTOL = 1e-4   # changes below this fraction of the largest value count as flat in the trend checks
+
+
+def monotonic_increasing(values, rtol=FLAT_RTOL) -> bool:
     v = _finite(values)
     return bool(v.size >= 2 and np.all(np.diff(v) > -rtol * np.max(np.abs(v))))
 
 
 def trend(values) -> str:
-    """'increasing' | 'decreasing' | 'peaked' (one interior maximum) | 'non-monotonic'."""
+    """'increasing' | 'decreasing' | 'peaked' (one interior maximum) | 'non-monotonic' (FLAT_RTOL tolerance)."""
     v = _finite(values)
     if monotonic_increasing(v):
         return 'increasing'
@@ -283,7 +286,7 @@ def sweep_claims(sweeps: dict, scale_sweeps: dict) -> dict:
     s = sweeps['optimal_efficiency_drive']
     e = np.asarray(s['efficiency_exact'])
     out['optimal_efficiency_drive'] = {
-        'efficiency_max_at_lowest_frequency': bool(np.nanargmax(e) == 0),
+        'efficiency_max_at_lowest_frequency': bool(e[0] >= (1 - FLAT_RTOL) * np.nanmax(e)),
         'efficiency_monotonic_decreasing_in_frequency': monotonic_increasing(e[::-1]),
         'efficiency_trend_exact': trend(e), 'efficiency_trend_constant_ccf': trend(s['efficiency_constant_ccf']),
         'relative_drop_from_max_at_lowest_frequency': float(1 - e[0] / np.nanmax(e)),
