@@ -1,8 +1,9 @@
 """Test harness for the ROS 2 nodes: real node processes on loopback, an rclpy client per test.
 
 Every process gets ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and a ROS_DOMAIN_ID of its own
-(PSR_TEST_DOMAIN_BASE, default 100, plus an offset per test), so tests never see each other
-or anything outside this machine.
+(one per test, from PSR_TEST_DOMAIN_BASE (default 100) .. base + PSR_TEST_DOMAIN_COUNT (50),
+claimed with a lock file so concurrent runs never share one): tests never see each other or
+anything outside this machine.
 """
 from __future__ import annotations
 
@@ -24,16 +25,40 @@ from passive_swimmer_ros.nodes.common import LATCHED_QOS, STREAM_QOS, ros_enviro
 
 ROOT = Path(__file__).resolve().parents[1]
 DOMAIN_BASE = int(os.environ.get('PSR_TEST_DOMAIN_BASE', '100'))
+DOMAIN_COUNT = int(os.environ.get('PSR_TEST_DOMAIN_COUNT', '50'))
 _lock = threading.Lock()
+_held: dict[int, object] = {}
 _next = [0]
 
 
 def new_domain() -> int:
-    """A fresh domain id in [base, base + 50) for one test."""
+    """A ROS domain id in [base, base + count) that no other test process on this machine uses.
+
+    Each id is claimed with an exclusive lock on /tmp/passive_swimmer_ros_domain_<id>.lock, held
+    until this process exits, so concurrent test runs (several engineers, CI) never share a
+    domain.  Ids are handed out in turn; when all are taken, it waits for one.
+    """
+    import fcntl
     with _lock:
-        d = DOMAIN_BASE + (_next[0] % 50)
-        _next[0] += 1
-    return d
+        start = _next[0]
+        deadline = time.monotonic() + 300
+        while True:
+            for i in range(DOMAIN_COUNT):
+                d = DOMAIN_BASE + (start + os.getpid() + i) % DOMAIN_COUNT
+                if d in _held:
+                    continue
+                f = open(f'/tmp/passive_swimmer_ros_domain_{d}.lock', 'a')
+                try:
+                    fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                except OSError:
+                    f.close()
+                    continue
+                _held[d] = f
+                _next[0] = start + i + 1
+                return d
+            if time.monotonic() > deadline:
+                raise RuntimeError('no free ROS domain id for the test (all locked)')
+            time.sleep(0.5)
 
 
 class NodeProcess:
@@ -81,6 +106,14 @@ class NodeProcess:
         if self.proc.poll() is None:
             self.proc.kill()
             self.proc.wait(5)
+
+
+def deep_qos(depth: int = 50000):
+    """Reliable, volatile, a reader queue deep enough to hold a whole fast burst (test clients
+    take messages slower than a flat-out simulator publishes them)."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
 
 
 class RosClient:

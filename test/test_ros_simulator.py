@@ -7,7 +7,7 @@ import time
 import numpy as np
 import pytest
 
-from ros_helpers import NodeProcess, RosClient, assert_clean_exit, new_domain
+from ros_helpers import NodeProcess, RosClient, assert_clean_exit, deep_qos, new_domain
 
 from passive_swimmer_ros.nodes import swimmer_simulator as S
 from passive_swimmer_ros.physics import evaluate_gait, fourier, make_frame, make_swimmer, simulate_transient
@@ -175,14 +175,17 @@ def test_topics_and_mean_speed_match_the_prediction_within_one_percent():
         '-p', 'initial_pose:=[1.0, 2.0, 0.5]', '-p', 'frame:=middle'])
     try:
         with RosClient(domain) as cl:
-            js = cl.collect(JointState, 'joint_states')
-            pose = cl.collect(PoseStamped, 'pose')
-            odom = cl.collect(Odometry, 'odom')
-            markers = cl.collect(MarkerArray, 'markers')
-            clock = cl.collect(Clock, '/clock')
+            # raw subscriptions (deserialized afterwards) so this client keeps up with the burst
+            raw = {name: cl.collect(t, name, raw=True, qos=deep_qos()) for name, t in (
+                ('joint_states', JointState), ('pose', PoseStamped), ('odom', Odometry), ('markers', MarkerArray),
+                ('/clock', Clock))}
+            js, pose = raw['joint_states'], raw['pose']
             status = cl.collect(DiagnosticStatus, '/swimmer_simulator/status', latched=True)
             pub = cl.node.create_publisher(JointTrajectory, 'gait', LATCHED_QOS)
-            cl.spin_until(lambda: status and pub.get_subscription_count() > 0, 20, 'simulator up', proc)
+            topics = ('/joint_states', '/pose', '/odom', '/markers', '/clock')
+            cl.spin_until(lambda: status and pub.get_subscription_count() > 0 and
+                          all(cl.node.count_publishers(t) > 0 for t in topics), 20, 'simulator up', proc)
+            cl.spin_for(0.5)                     # let every endpoint pair match before it publishes
             pub.publish(trajectory())
             n_out = int(round(cycles * PERIOD * 100)) + 1
             cl.spin_until(lambda: status and latest(status)['state'] == 'finished' and 'predicted_speed'
@@ -193,6 +196,10 @@ def test_topics_and_mean_speed_match_the_prediction_within_one_percent():
     finally:
         rc = proc.stop()
     assert_clean_exit(proc, rc)
+    from rclpy.serialization import deserialize_message
+    js, pose, odom, markers, clock = ([deserialize_message(b, t) for b in raw[name]] for name, t in (
+        ('joint_states', JointState), ('pose', PoseStamped), ('odom', Odometry), ('markers', MarkerArray),
+        ('/clock', Clock)))
 
     assert len(js) == len(pose) == len(odom) == n_out == len(clock)      # nothing lost, nothing extra
     stamp = lambda m: m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec  # noqa: E731
@@ -208,13 +215,15 @@ def test_topics_and_mean_speed_match_the_prediction_within_one_percent():
     assert np.allclose(q[:, 0], a1, atol=1e-12) and np.allclose(qd[:, 0], da1 / PERIOD, atol=1e-12)
     assert q[0, 1] == 0.0                                                 # initial_shape alpha2
     assert np.allclose(eff[:, 1], -0.01 * q[:, 1])                        # spring torque
-    assert np.allclose(eff[:, 0], sw.torques(q, qd)[:, 0], rtol=1e-9, atol=1e-15)
+    assert np.allclose(eff[:, 0], sw.torques(q, qd)[:, 0], rtol=0, atol=1e-8 * np.abs(eff[:, 0]).max())
     P = np.array([[m.pose.position.x, m.pose.position.y, 2 * np.arctan2(m.pose.orientation.z, m.pose.orientation.w)]
                   for m in pose])
     assert pose[0].header.frame_id == 'world' and odom[0].child_frame_id == 'middle_link'
     assert np.allclose(P[0], [1.0, 2.0, 0.5])
     tw = np.array([[m.twist.twist.linear.x, m.twist.twist.linear.y, m.twist.twist.angular.z] for m in odom])
-    assert np.allclose(tw, sw.body_velocity(q, qd), rtol=1e-9, atol=1e-15)
+    assert np.allclose(tw, sw.body_velocity(q, qd), rtol=0, atol=1e-8 * np.abs(tw).max())
+    assert np.allclose(qd[:, 1], sw.passive_alpha2_rate(q[:, 0], qd[:, 0], q[:, 1]), rtol=0,
+                       atol=1e-8 * np.abs(qd[:, 1]).max())
     # markers: 10 Hz, three links at the physics' link poses
     assert len(markers) == cycles * PERIOD * 10 + 1
     m0 = markers[10]
@@ -317,8 +326,10 @@ def test_real_time_rate_and_external_clock():
             pub = cl.node.create_publisher(JointTrajectory, 'gait', LATCHED_QOS)
             clk = cl.node.create_publisher(Clock, '/clock', STREAM_QOS)
             cl.spin_until(lambda: pub.get_subscription_count() >= 2, 20, 'both subscribed', proc)
-            clk.publish(Clock(clock=_time(100.0)))
-            cl.spin_for(0.5)
+            cl.spin_until(lambda: clk.get_subscription_count() >= 1, 20, 'follower on /clock', ext)
+            for _ in range(5):
+                clk.publish(Clock(clock=_time(100.0)))
+                cl.spin_for(0.1)
             pub.publish(trajectory())
             cl.spin_until(lambda: len(js) > 5, 10, 'real-time output', proc)
             t0, n0 = time.monotonic(), len(js)

@@ -198,7 +198,8 @@ class GaitOptimizerNode(Node):
             ok, message = future.result()   # this executor thread waits; the others keep serving
             response.success = ok
             response.message = message
-            (self.get_logger().info if ok else self.get_logger().error)(f'{objective}: {message}')
+            if self.context.ok():
+                (self.get_logger().info if ok else self.get_logger().error)(f'{objective}: {message}')
             return response
         finally:
             self._busy = {}

@@ -245,6 +245,12 @@ class _Cheb:
 
 
 class _Chunk:
+    """The solution over [t0, t0 + H] (valid up to t_end).
+
+    Collocation chunks hold node values Y (N, 10): alpha2, x, y, theta, E (the state) and
+    alpha2_dot, xi_x, xi_y, xi_theta, tau1 (its rates, exact at the nodes), evaluated anywhere
+    in the chunk by barycentric interpolation.  DOP853 chunks hold scipy's dense output (state).
+    """
     __slots__ = ('t0', 'H', 't_end', 'Y', 'cheb', 'sol')
 
     def __init__(self, t0, H, Y=None, cheb=None, sol=None):
@@ -286,6 +292,8 @@ class SwimmerSim:
         self._y_end = self.y0.copy()
         self._H = None
         self.debug = False
+        self.replay_enabled = True
+        self._replay = None
         self.stats = {'chunks': 0, 'rejected': 0, 'newton': 0, 'physics_calls': 0}
 
     # ---------------------------------------------------------------- control
@@ -299,14 +307,17 @@ class SwimmerSim:
             self._y_end = self.y0.copy()
         self.drive = drive
         self._H = None
+        self._replay = None
 
     def set_swimmer(self, swimmer, t: float):
         if self.chunks:
             self._truncate(t, self.state(t)[0])
         self.sw = swimmer
         self._H = None
+        self._replay = None
 
     def _truncate(self, t, y):
+        self._replay = None
         while self.chunks and self.chunks[-1].t0 >= t:
             self.chunks.pop()
         if self.chunks:
@@ -327,24 +338,36 @@ class SwimmerSim:
             self._step()
         if t.min() < self.chunks[0].t0 - 1e-12:
             raise ValueError(f'state at t = {t.min():.6g} s is no longer stored')
-        out = np.empty((t.size, 5))
+        return self._eval(t)[:, :5]
+
+    def _eval(self, t):
         ends = np.array([c.t_end for c in self.chunks])
         idx = np.searchsorted(ends, t, side='left')
         idx = np.minimum(idx, len(self.chunks) - 1)
+        out = None
         for i in np.unique(idx):
             sel = idx == i
-            out[sel] = self.chunks[i].eval(t[sel])
+            v = self.chunks[i].eval(t[sel])
+            if out is None:
+                out = np.empty((t.size, v.shape[1]))
+            elif v.shape[1] < out.shape[1]:
+                out = out[:, :v.shape[1]]
+            out[sel] = v[:, :out.shape[1]]
         return out
 
     def outputs(self, t) -> dict:
         """Everything published at times t: shape, rates, world pose, body twist, torques."""
         t = np.atleast_1d(np.asarray(t, float))
-        y = self.state(t)
+        self.state(t[[0, -1]])                      # advance, check the range
+        y = self._eval(t)
         a1, a1d = self.drive(t)
         a2 = y[:, 0]
-        geo = self.sw.local(np.stack([a1, a2], axis=-1))
-        self.stats['physics_calls'] += 1
-        a2d, xi, tau1 = _rates(self.sw, a1, a1d, a2, geo)
+        if y.shape[1] >= 10:                        # collocation: rates interpolated from the nodes
+            a2d, xi, tau1 = y[:, 5], y[:, 6:9], y[:, 9]
+        else:                                       # dop853: rates from the physics at the state
+            geo = self.sw.local(np.stack([a1, a2], axis=-1))
+            self.stats['physics_calls'] += 1
+            a2d, xi, tau1 = _rates(self.sw, a1, a1d, a2, geo)
         return dict(t=t, alpha=np.stack([a1, a2], -1), alpha_dot=np.stack([a1d, a2d], -1),
                     tau=np.stack([tau1, -self.sw.stiffness * a2], -1), pose=y[:, 1:4], xi=xi,
                     energy=y[:, 4])
@@ -361,12 +384,22 @@ class SwimmerSim:
         if self._H is None:
             self._H = min(0.25 * T, 1.0)
         H = self._H
-        for b in self.drive.breakpoints():
+        for b in self.drive.breakpoints() + [self._next_boundary()]:
             if self.t_solved < b - 1e-12:
                 H = min(H, b - self.t_solved)
         return H
 
+    def _next_boundary(self) -> float:
+        """The next cycle boundary t_start + n T after t_solved (chunks end there)."""
+        d = self.drive
+        T = d.gait.period
+        n = math.floor((self.t_solved - d.t_start) / T + 1e-9) + 1
+        return d.t_start + n * T
+
     def _step(self):
+        if self._replay is not None:
+            self._replay_step()
+            return
         H = self._next_H()
         clipped = H < 0.999 * self._H
         for _ in range(60):
@@ -386,13 +419,72 @@ class SwimmerSim:
         self.stats['chunks'] += 1
         self.chunks.append(chunk)
         self.t_solved = chunk.t_end
-        self._y_end = chunk.eval(chunk.t_end)[0]
+        self._y_end = chunk.eval(chunk.t_end)[0, :5]
         grow = 1.3 if err < 1e-12 else min(1.3, max(0.5, (0.05 / err) ** (1.0 / 16)))
         if not clipped:     # (a chunk clipped at a breakpoint says nothing about the step size)
             self._H = min(chunk.H * grow, 2.0 * self.drive.gait.period)
-        T = self.drive.gait.period
-        while len(self.chunks) > 2 and self.chunks[0].t_end < self.t_solved - 1.5 * T - self._H:
-            self.chunks.popleft()
+        self._check_periodic()
+
+    # ---------------------------------------------------------------- limit-cycle replay
+    def _check_periodic(self):
+        """At a cycle boundary: if alpha2 repeats within the tolerance, replay the last cycle.
+
+        The passive joint contracts onto its limit cycle; once alpha2 at two successive cycle
+        starts agrees within ``tolerance`` (and no blend is active), every later cycle is the
+        same motion in shape space, and the body moves by the same SE(2) displacement per
+        cycle.  The converged cycle is then replayed exactly (its chunks shifted by k T and its
+        poses composed with the accumulated displacement) instead of being integrated again.
+        """
+        d = self.drive
+        if self.integrator != 'collocation' or not self.replay_enabled:
+            return
+        T = d.gait.period
+        n = (self.t_solved - d.t_start) / T
+        if abs(n - round(n)) > 1e-9 or round(n) < 1:
+            return
+        tb1 = self.t_solved
+        tb0 = tb1 - T
+        if tb0 < d.blend_end - 1e-12 or not self.chunks or self.chunks[0].t0 > tb0 + 1e-9:
+            return
+        y1 = self._y_end
+        y0 = self.state([tb0])[0]
+        if abs(y1[0] - y0[0]) > self.tol:
+            return
+        template = [c for c in self.chunks if c.t0 >= tb0 - 1e-9 and c.t_end <= tb1 + 1e-9 and c.Y is not None]
+        if not template or abs(template[0].t0 - tb0) > 1e-9 or abs(template[-1].t_end - tb1) > 1e-9:
+            return
+        g0 = y0[1:4]
+        rel = []
+        for c in template:
+            pose = c.Y[:, 1:4]
+            rel.append((c.t0 - tb0, c.H, c.t_end - c.t0, se2_between(g0, pose), c.Y[:, 4] - y0[4], c.Y))
+        delta = se2_between(g0, y1[1:4])
+        self._replay = {'tb0': tb0, 'T': T, 'rel': rel, 'delta': delta, 'dE': y1[4] - y0[4],
+                        'm': 1, 'j': 0, 'G': y1[1:4].copy(), 'E': y1[4]}
+        self.stats['replay_from'] = tb1
+
+    def _replay_step(self):
+        rp = self._replay
+        off, H, span, rel_pose, rel_E, Y = rp['rel'][rp['j']]
+        t0 = rp['tb0'] + rp['m'] * rp['T'] + off
+        Yn = Y.copy()
+        Yn[:, 1:4] = se2_compose(rp['G'], rel_pose)
+        Yn[:, 4] = rp['E'] + rel_E
+        chunk = _Chunk(t0, H, Y=Yn, cheb=self.cheb)
+        chunk.t_end = t0 + span
+        self.chunks.append(chunk)
+        self.stats['replayed'] = self.stats.get('replayed', 0) + 1
+        rp['j'] += 1
+        if rp['j'] == len(rp['rel']):
+            rp['j'] = 0
+            rp['m'] += 1
+            rp['G'] = se2_compose(rp['G'], rp['delta'])
+            rp['E'] = rp['E'] + rp['dE']
+            self.t_solved = rp['tb0'] + rp['m'] * rp['T']
+            self._y_end = np.r_[Y[-1, 0], rp['G'], rp['E']]
+        else:
+            self.t_solved = chunk.t_end
+            self._y_end = chunk.eval(chunk.t_end)[0, :5]
 
     def _guess(self, t, y0):
         """Initial alpha2 at the nodes: the previous cycle shifted to y0 (exact on a limit cycle)."""
@@ -447,7 +539,7 @@ class SwimmerSim:
         yy = y0[2] + HQ @ vy
         p1 = a1d * tau1
         E = y0[4] + HQ @ p1
-        Y = np.stack([a2, x, yy, th, E], axis=-1)
+        Y = np.stack([a2, x, yy, th, E, a2d, xi[:, 0], xi[:, 1], xi[:, 2], tau1], axis=-1)
         L = sw.total_length
         tails = cb.tail(np.stack([a2, H * xi[:, 2], H * vx / L, H * vy / L], axis=-1))
         err = float(np.max(tails)) / self.tol
@@ -727,7 +819,9 @@ class SwimmerSimulatorNode(Node):
         try:
             self._loop()
         except Exception as exc:  # noqa: BLE001
-            if not self._stop.is_set():
+            if self._stop.is_set() or not self.context.ok():
+                return           # Ctrl-C / shutdown: rclpy invalidated the context under us
+            else:
                 import traceback
                 self.get_logger().fatal(f'simulation loop failed: {exc}\n{traceback.format_exc()}')
                 self.state = 'failed'
@@ -776,6 +870,8 @@ class SwimmerSimulatorNode(Node):
                                               'waiting for /clock')
                     self._warned_clock = True
                 return None, None
+            if self.origin_ns is None:
+                self.origin_ns = now_ns
             t_target = (now_ns - self.origin_ns) * 1e-9
             max_n = 1000
         elif rtf > 0:
@@ -894,6 +990,8 @@ class SwimmerSimulatorNode(Node):
             self.sim = self._new_sim()
             clock_now = self.get_clock().now().nanoseconds
             self.origin_ns = 0 if p['publish_clock'] else clock_now
+            if self._external_clock() and clock_now == 0:
+                self.origin_ns = None          # set when /clock first arrives
             t0 = 0.0
             self.grid_t0, self.k_next = 0.0, 0
             self.drive = Drive(gait, t0)
@@ -1036,7 +1134,7 @@ class SwimmerSimulatorNode(Node):
             vals += [_kv('gait_period', float(T)), _kv('gait_kind', self.gait.kind),
                      _kv('gait_samples', int(self.gait.times.size)),
                      _kv('gait_start', float(self.cycle['t_start'])),
-                     _kv('gait_start_stamp', float((self.origin_ns + round(self.cycle['t_start'] * 1e9)) * 1e-9)),
+                     _kv('gait_start_stamp', float(((self.origin_ns or 0) + round(self.cycle['t_start'] * 1e9)) * 1e-9)),
                      _kv('cycles_completed', int(self.cycle['n'])),
                      _kv('alpha1_coefficients', self.gait.coefficients)]
             if self.wall_start is not None:

@@ -1,0 +1,199 @@
+"""ROS 2 benchmark: simulator throughput and timing, optimizer service round trip.
+
+    .venv/bin/python bench/bench_ros.py          (or ./run bench)
+
+1. Integrator alone (no ROS): simulated seconds per wall second, collocation vs DOP853.
+2. swimmer_simulator flat out (real_time_factor 0), passive Purcell on its speed-optimal gait,
+   100 Hz output of joint_states + pose + odom (+ markers at 10 Hz): sim s per wall s, from the
+   node's own clock and from a subscriber in this process (raw CDR) that also counts losses.
+3. Real time (real_time_factor 1, 100 Hz): joint_states inter-arrival times and latency
+   (receive time - header stamp) at a subscriber: p50 / p99.
+4. gait_optimizer ~/optimize_speed round trip (client side) vs the optimizer's own wall time.
+Every process runs on loopback (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) in domain
+PSR_BENCH_DOMAIN (default: a free one of the test range, claimed with a lock file).
+"""
+from __future__ import annotations
+
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / 'test'))
+
+from ros_helpers import NodeProcess, RosClient, new_domain  # noqa: E402
+
+from passive_swimmer_ros.nodes import swimmer_simulator as S  # noqa: E402
+from passive_swimmer_ros.nodes.common import LATCHED_QOS, STREAM_QOS  # noqa: E402
+from passive_swimmer_ros.physics import make_swimmer  # noqa: E402
+
+DOMAIN = int(os.environ['PSR_BENCH_DOMAIN']) if os.environ.get('PSR_BENCH_DOMAIN') else new_domain()
+SIM = 'passive_swimmer_ros.nodes.swimmer_simulator'
+OPT = 'passive_swimmer_ros.nodes.gait_optimizer'
+
+
+def pct(x, q):
+    return float(np.percentile(np.asarray(x), q))
+
+
+def speed_gait():
+    from passive_swimmer_ros.optimize import optimize_gait
+    sw = make_swimmer('purcell')
+    res = optimize_gait(sw, 'speed')
+    t, r, r_dot = res.sample(100)
+    from passive_swimmer_ros.nodes.gait_optimizer import trajectory_message
+    from builtin_interfaces.msg import Time
+    return sw, res, trajectory_message(sw.joint_names, t, r, r_dot, res.period, Time())
+
+
+def status_of(box):
+    vals = [{kv.key: kv.value for kv in s.values} for s in box]
+    return max(vals, key=lambda v: int(v['sequence'])) if vals else {}
+
+
+def bench_integrator(sw, res, sim_seconds=60.0):
+    _, r, _ = res.sample(100)
+    g = S.gait_from_samples(['alpha1'], np.arange(100) / 100 * res.period, r[:, :1])
+    out = {}
+    for integ, span in (('collocation', sim_seconds), ('dop853', sim_seconds / 10)):
+        sim = S.SwimmerSim(sw, integrator=integ)
+        sim.start(S.Drive(g, 0.0), 0.0)
+        t0 = time.perf_counter()
+        sim.advance(span)
+        out[integ] = span / (time.perf_counter() - t0)
+    return out
+
+
+def bench_flat_out(msg, period, cycles, extra=(), subscribe=True):
+    from diagnostic_msgs.msg import DiagnosticStatus
+    from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import JointTrajectory
+    proc = NodeProcess.module(SIM, DOMAIN, ros_args=['-p', 'real_time_factor:=0.0', '-p', f'max_cycles:={cycles}',
+                                                     *extra])
+    stamps, arrivals = [], []
+    try:
+        with RosClient(DOMAIN, 'bench_flat_out') as cl:
+            status = cl.collect(DiagnosticStatus, '/swimmer_simulator/status', latched=True)
+            if subscribe:
+                def on_js(raw):
+                    arrivals.append(time.monotonic())
+                    stamps.append(raw[4:12])       # CDR: 4 bytes encapsulation, then stamp sec, nanosec
+                cl.node.create_subscription(JointState, 'joint_states', on_js, STREAM_QOS, raw=True)
+            pub = cl.node.create_publisher(JointTrajectory, 'gait', LATCHED_QOS)
+            cl.spin_until(lambda: pub.get_subscription_count() > 0 and status, 30, 'simulator', proc)
+            pub.publish(msg)
+            cl.spin_until(lambda: status_of(status).get('state') == 'finished', 120, 'finished', proc)
+            cl.spin_for(0.5)
+            st = status_of(status)
+    finally:
+        proc.stop()
+    sim_s = cycles * period
+    rtf_node = float(st['achieved_real_time_factor'])
+    res = {'sim_seconds': sim_s, 'rtf_node': rtf_node, 'published': int(st['messages_published'])}
+    if subscribe and len(stamps) > 1:
+        sec = np.array([np.frombuffer(b, '<i4', 1, 0)[0] + np.frombuffer(b, '<u4', 1, 4)[0] * 1e-9 for b in stamps])
+        expected = int(round(sim_s * 100)) + 1
+        res.update(received=len(stamps), expected=expected,
+                   rtf_subscriber=float((sec.max() - sec.min()) / (arrivals[-1] - arrivals[0])))
+    return res
+
+
+def bench_real_time(msg, seconds=6.0):
+    from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import JointTrajectory
+    proc = NodeProcess.module(SIM, DOMAIN, ros_args=['-p', 'real_time_factor:=1.0'])
+    arr, lat = [], []
+    try:
+        with RosClient(DOMAIN, 'bench_real_time') as cl:
+            def on_js(raw):
+                now = time.time()
+                arr.append(time.monotonic())
+                s = np.frombuffer(raw, '<i4', 1, 4)[0] + np.frombuffer(raw, '<u4', 1, 8)[0] * 1e-9
+                lat.append(now - s)
+            cl.node.create_subscription(JointState, 'joint_states', on_js, STREAM_QOS, raw=True)
+            pub = cl.node.create_publisher(JointTrajectory, 'gait', LATCHED_QOS)
+            cl.spin_until(lambda: pub.get_subscription_count() > 0, 30, 'simulator', proc)
+            pub.publish(msg)
+            cl.spin_until(lambda: len(arr) > 50, 20, 'output', proc)
+            n0 = len(arr)
+            cl.spin_for(seconds)
+    finally:
+        proc.stop()
+    a = np.array(arr[n0:])
+    dt = np.diff(a) * 1e3
+    jitter = np.abs(dt - 10.0)
+    L = np.array(lat[n0:]) * 1e3
+    return {'rate': (len(a) - 1) / (a[-1] - a[0]), 'dt_p50': pct(dt, 50), 'dt_p99': pct(dt, 99),
+            'jitter_p50': pct(jitter, 50), 'jitter_p99': pct(jitter, 99), 'latency_p50': pct(L, 50),
+            'latency_p99': pct(L, 99), 'samples': len(a)}
+
+
+def bench_service(repeats=3):
+    from diagnostic_msgs.msg import DiagnosticStatus
+    from std_srvs.srv import Trigger
+    proc = NodeProcess.module(OPT, DOMAIN)
+    out = []
+    try:
+        with RosClient(DOMAIN, 'bench_service') as cl:
+            summary = cl.collect(DiagnosticStatus, '/gait_optimizer/summary', latched=True)
+            cli = cl.node.create_client(Trigger, '/gait_optimizer/optimize_speed')
+            cl.spin_until(cli.service_is_ready, 30, 'service', proc)
+            for _ in range(repeats):
+                n = len(summary)
+                t0 = time.perf_counter()
+                r = cl.wait_future(cli.call_async(Trigger.Request()), 120, 'response', proc)
+                rtt = time.perf_counter() - t0
+                cl.spin_until(lambda: len(summary) > n, 10, 'summary', proc)
+                v = {kv.key: kv.value for kv in summary[-1].values}
+                out.append((rtt, float(v['wall_time']), r.success))
+    finally:
+        proc.stop()
+    return out
+
+
+def main():
+    print(f'machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f} '
+          f'(other work on the machine slows every figure)')
+    sw, res, msg = speed_gait()
+    period = res.period
+    print(f'gait: speed-optimal passive Purcell, period {period:.4f} s, speed {res.evaluation.speed:.6g}')
+
+    integ = bench_integrator(sw, res)
+    print(f"[1] integrator alone: collocation {integ['collocation']:.0f} sim s/wall s, "
+          f"DOP853 (scipy solve_ivp, same RHS) {integ['dop853']:.0f} sim s/wall s "
+          f"({integ['collocation'] / integ['dop853']:.0f}x)")
+
+    cycles = int(np.ceil(300.0 / period))
+    for label, extra, sub in (
+            ('all topics at 100 Hz, markers 10 Hz, no subscriber', (), False),
+            ('all topics at 100 Hz, markers 10 Hz, joint_states subscriber', (), True),
+            ('joint_states only at 100 Hz (pose/odom/markers unsubscribed, markers off)',
+             ('-p', 'marker_rate:=0.0'), True)):
+        r = bench_flat_out(msg, period, cycles, extra, sub)
+        line = (f"[2] flat out ({label}): {r['sim_seconds']:.0f} sim s, node {r['rtf_node']:.0f}x real time, "
+                f"{r['published']} messages")
+        if 'received' in r:
+            line += (f"; subscriber {r['rtf_subscriber']:.0f}x, received {r['received']}/{r['expected']} "
+                     f"joint_states")
+        print(line, flush=True)
+
+    rt = bench_real_time(msg)
+    print(f"[3] real time, 100 Hz joint_states over {rt['samples']} messages: rate {rt['rate']:.2f} Hz; "
+          f"inter-arrival p50 {rt['dt_p50']:.3f} ms, p99 {rt['dt_p99']:.3f} ms; "
+          f"jitter |dt - 10 ms| p50 {rt['jitter_p50']:.3f} ms, p99 {rt['jitter_p99']:.3f} ms; "
+          f"latency (receive - stamp) p50 {rt['latency_p50']:.3f} ms, p99 {rt['latency_p99']:.3f} ms", flush=True)
+
+    sv = bench_service()
+    rtts = [x[0] for x in sv]
+    walls = [x[1] for x in sv]
+    print(f"[4] ~/optimize_speed round trip: " + ', '.join(f'{r:.3f} s' for r in rtts)
+          + f" (optimizer's own wall time " + ', '.join(f'{w:.3f} s' for w in walls)
+          + f"; overhead median {np.median(np.array(rtts) - np.array(walls)) * 1e3:.1f} ms); "
+          f"success {all(x[2] for x in sv)}")
+
+
+if __name__ == '__main__':
+    main()
