@@ -1,0 +1,475 @@
+"""Offline analysis of a recorded swim: cycle-by-cycle speed, power, energy and efficiency.
+
+Inputs, found by topic-name suffix (namespaces allowed) and type:
+
+* ``.../joint_states`` (sensor_msgs/JointState): joints ``alpha1`` (active) and ``alpha2``
+  (passive); position, velocity, effort = [tau1 actuator torque, tau2 spring torque];
+* ``.../pose`` (geometry_msgs/PoseStamped, frame ``world``): the middle link;
+* optionally ``.../summary`` (diagnostic_msgs/DiagnosticStatus, the optimizer's latched
+  summary; values are strings): ``period``, ``alpha1_coefficients`` and the predictions
+  ``speed``, ``energy``, ``average_power``, ``efficiency``, ``displacement_middle``.
+
+Time is the messages' header stamps (the simulation time, right whatever the real-time factor
+was).  The period is the summary's, otherwise the first autocorrelation peak of alpha1.
+Cycles start at phase 0 of the summary's alpha1 Fourier series (found by matching the recorded
+alpha1 to it), otherwise at upward crossings of alpha1 through its mean.  Only data after the
+last summary (mapped to simulation time through the joint_states' log times) is used, and the
+first ``skip_cycles`` complete cycles are left out (the blend into a newly received gait).
+
+Per cycle [t0, t0 + T]:
+
+* displacement g = pose(t0)^-1 pose(t0 + T) in the middle-link frame at t0 (x, y, theta);
+* speed = |(g_x, g_y)| / T;
+* energy E = integral of tau1 * alpha1_dot dt (the actuator's work; over a periodic cycle
+  it equals the dissipated energy, the spring's work cancelling);
+* average power = E / T;  efficiency = |g_x| / E (the optimizer's definition).
+
+Lengths are in body lengths (L, the model's total length), angles in rad, torque in c L^3/s
+(c = drag per unit length and speed), power in c L^3/s^2, energy in c L^3/s.
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import BagError
+from .reader import BagReader
+
+JOINT_STATE_TYPE = 'sensor_msgs/msg/JointState'
+POSE_TYPE = 'geometry_msgs/msg/PoseStamped'
+SUMMARY_TYPE = 'diagnostic_msgs/msg/DiagnosticStatus'
+COMPARED_KEYS = ('speed', 'energy', 'average_power', 'efficiency')
+
+
+@dataclass
+class Series:
+    """Uniform arrays of the recorded signals (time = header stamps, s)."""
+
+    t: np.ndarray
+    alpha: np.ndarray          # (n, 2) alpha1, alpha2
+    alpha_dot: np.ndarray      # (n, 2)
+    effort: np.ndarray         # (n, 2) tau1, tau2
+    log_time: np.ndarray       # (n,) ns, for mapping wall times to stamps
+    pose_t: np.ndarray
+    pose: np.ndarray           # (m, 3) x, y, theta (unwrapped)
+
+
+@dataclass
+class Cycle:
+    index: int
+    t_start: float
+    t_end: float
+    displacement: list[float]          # g_x, g_y, g_theta (middle-link frame at t_start)
+    speed: float
+    energy: float
+    average_power: float
+    efficiency: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return dict(vars(self))
+
+
+@dataclass
+class SwimAnalysis:
+    bag: str
+    topics: dict[str, str | None]
+    period: float
+    period_source: str
+    phase_source: str
+    cycles: list[Cycle]
+    skipped_cycles: int
+    window: tuple[float, float]
+    summary: dict[str, Any] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+    series: Series | None = field(default=None, repr=False)
+    model_alpha: np.ndarray | None = field(default=None, repr=False)   # (k, 2) predicted gait
+
+    @property
+    def mean(self) -> dict[str, Any]:
+        if not self.cycles:
+            return {}
+        out = {k: float(np.mean([getattr(c, k) for c in self.cycles]))
+               for k in ('speed', 'energy', 'average_power', 'efficiency')}
+        out['displacement'] = np.mean([c.displacement for c in self.cycles], axis=0).tolist()
+        return out
+
+    @property
+    def spread(self) -> dict[str, float]:
+        if len(self.cycles) < 2:
+            return {}
+        return {k: float(np.std([getattr(c, k) for c in self.cycles], ddof=1))
+                for k in ('speed', 'energy', 'average_power', 'efficiency')}
+
+    @property
+    def comparison(self) -> dict[str, dict[str, float]]:
+        """measured mean vs the summary's prediction, with the relative difference."""
+        out = {}
+        mean = self.mean
+        for key in COMPARED_KEYS:
+            predicted = self.summary.get(key)
+            if isinstance(predicted, (int, float)) and key in mean:
+                measured = mean[key]
+                rel = (measured - predicted) / abs(predicted) if predicted else float('nan')
+                out[key] = {'measured': measured, 'predicted': float(predicted), 'relative_error': rel}
+        return out
+
+    def to_dict(self) -> dict[str, Any]:
+        return {'bag': self.bag, 'topics': self.topics, 'period': self.period,
+                'period_source': self.period_source, 'phase_source': self.phase_source,
+                'window': list(self.window), 'skipped_cycles': self.skipped_cycles,
+                'cycles': [c.to_dict() for c in self.cycles], 'mean': self.mean, 'std': self.spread,
+                'summary': {k: v for k, v in self.summary.items() if not isinstance(v, np.ndarray)},
+                'comparison': self.comparison, 'notes': list(self.notes),
+                'units': {'length': 'L (body length)', 'angle': 'rad', 'time': 's',
+                          'power': 'c L^3/s^2', 'energy': 'c L^3/s', 'efficiency': 'L / (c L^3/s)'}}
+
+
+# ---------------------------------------------------------------------------------- topics
+def _pick_topic(reader: BagReader, suffix: str, type_name: str, explicit: str | None,
+                required: bool) -> str | None:
+    topics = {t.name: t.type for t, _ in reader.topics}
+    if explicit:
+        name = explicit if explicit.startswith('/') else '/' + explicit
+        if name not in topics:
+            raise BagError(f'topic {name} is not in the bag (recorded: {", ".join(sorted(topics))})')
+        if topics[name] != type_name:
+            raise BagError(f'topic {name} has type {topics[name]}, expected {type_name}')
+        return name
+    matches = sorted((n for n, t in topics.items() if t == type_name and
+                      (n == '/' + suffix or n.endswith('/' + suffix))),
+                     key=lambda n: ('gait_optimizer' not in n, n.count('/'), n))
+    if not matches:
+        if required:
+            raise BagError(f'no {type_name} topic named .../{suffix} in {reader.path} '
+                           f'(recorded: {", ".join(sorted(topics)) or "none"})')
+        return None
+    return matches[0]
+
+
+def _stamp(msg) -> float:
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+def _yaw(q) -> float:
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
+def _parse_value(text: str) -> Any:
+    try:
+        value = json.loads(text)
+    except (TypeError, ValueError):
+        return text
+    if isinstance(value, list):
+        try:
+            return np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            return value
+    return value
+
+
+def load(reader: BagReader, joint_states: str, pose: str, summary: str | None):
+    """Deserialize the three topics (rosbags' typestore: no DDS needed)."""
+    from rosbags.typesys import Stores, get_typestore
+    store = get_typestore(Stores.ROS2_JAZZY)
+    t, alpha, alpha_dot, effort, log_time = [], [], [], [], []
+    pose_t, pose_xyt = [], []
+    summaries: list[tuple[int, dict[str, Any]]] = []
+    indices = None
+    wanted = [joint_states, pose] + ([summary] if summary else [])
+    for msg in reader.messages(topics=wanted):
+        if msg.topic == joint_states:
+            js = store.deserialize_cdr(msg.data, JOINT_STATE_TYPE)
+            if indices is None:
+                names = list(js.name)
+                indices = [names.index(j) if j in names else i for i, j in enumerate(('alpha1', 'alpha2'))]
+            if len(js.position) < 2 or len(js.velocity) < 2 or len(js.effort) < 2:
+                continue
+            i1, i2 = indices
+            t.append(_stamp(js))
+            alpha.append((js.position[i1], js.position[i2]))
+            alpha_dot.append((js.velocity[i1], js.velocity[i2]))
+            effort.append((js.effort[i1], js.effort[i2]))
+            log_time.append(msg.log_time)
+        elif msg.topic == pose:
+            ps = store.deserialize_cdr(msg.data, POSE_TYPE)
+            pose_t.append(_stamp(ps))
+            pose_xyt.append((ps.pose.position.x, ps.pose.position.y, _yaw(ps.pose.orientation)))
+        else:
+            status = store.deserialize_cdr(msg.data, SUMMARY_TYPE)
+            if status.level == 0:      # DiagnosticStatus.OK: a successful optimization
+                summaries.append((msg.log_time, {kv.key: _parse_value(kv.value) for kv in status.values}))
+    if len(t) < 10:
+        raise BagError(f'{joint_states} has {len(t)} usable messages (position, velocity and effort '
+                       f'of alpha1 and alpha2 are needed); too few to analyse')
+    if len(pose_t) < 2:
+        raise BagError(f'{pose} has {len(pose_t)} messages; too few to analyse')
+    order = np.argsort(t, kind='stable')
+    pose_order = np.argsort(pose_t, kind='stable')
+    xyt = np.asarray(pose_xyt)[pose_order]
+    xyt[:, 2] = np.unwrap(xyt[:, 2])
+    series = Series(t=np.asarray(t)[order], alpha=np.asarray(alpha)[order],
+                    alpha_dot=np.asarray(alpha_dot)[order], effort=np.asarray(effort)[order],
+                    log_time=np.asarray(log_time)[order], pose_t=np.asarray(pose_t)[pose_order], pose=xyt)
+    return series, summaries
+
+
+# ---------------------------------------------------------------------------------- period, phase
+def fourier_alpha(coefficients: np.ndarray, phase: np.ndarray) -> np.ndarray:
+    """c0 + sum_i c_i cos(2 pi i phase) + s_i sin(2 pi i phase); coefficients c0, c1, s1, c2, ..."""
+    c = np.asarray(coefficients, float)
+    out = np.full_like(np.asarray(phase, float), c[0])
+    for i in range(1, (len(c) - 1) // 2 + 1):
+        w = 2.0 * np.pi * i * phase
+        out = out + c[2 * i - 1] * np.cos(w) + c[2 * i] * np.sin(w)
+    return out
+
+
+def detect_period(t: np.ndarray, x: np.ndarray) -> float:
+    """Period of x(t) from the first autocorrelation peak after its first zero crossing."""
+    n = min(len(t), 1 << 16)
+    grid = np.linspace(t[0], t[-1], n)
+    dt = grid[1] - grid[0]
+    y = np.interp(grid, t, x)
+    y = y - y.mean()
+    if not np.any(y):
+        raise BagError('alpha1 is constant: no gait to analyse')
+    spectrum = np.fft.rfft(y, 2 * n)
+    acf = np.fft.irfft(spectrum * np.conj(spectrum))[:n]
+    acf /= acf[0]
+    negative = np.nonzero(acf < 0)[0]
+    if len(negative) == 0:
+        raise BagError('cannot detect the gait period: alpha1 does not oscillate within the recording')
+    lag0 = negative[0]
+    peak = lag0 + int(np.argmax(acf[lag0:n // 2 + 1])) if lag0 < n // 2 else None
+    if peak is None or acf[peak] < 0.3:
+        raise BagError('cannot detect the gait period (record at least two cycles, or record the '
+                       "optimizer's summary topic)")
+    if 0 < peak < n - 1:          # parabolic refinement
+        a, b, c = acf[peak - 1], acf[peak], acf[peak + 1]
+        denom = a - 2 * b + c
+        shift = 0.5 * (a - c) / denom if denom else 0.0
+    else:
+        shift = 0.0
+    return float((peak + shift) * dt)
+
+
+def phase_origin_from_model(t: np.ndarray, alpha1: np.ndarray, coefficients: np.ndarray,
+                            period: float) -> float:
+    """t0 such that alpha1(t) ~ model((t - t0) / T): a grid search refined around the best."""
+    trial = np.linspace(0.0, period, 361)[:-1]
+    errors = [np.mean((alpha1 - fourier_alpha(coefficients, (t - t0) / period)) ** 2) for t0 in trial]
+    best = trial[int(np.argmin(errors))]
+    fine = np.linspace(best - period / 360, best + period / 360, 41)
+    errors = [np.mean((alpha1 - fourier_alpha(coefficients, (t - t0) / period)) ** 2) for t0 in fine]
+    return float(fine[int(np.argmin(errors))] % period)
+
+
+def phase_origin_from_crossing(t: np.ndarray, alpha1: np.ndarray) -> float:
+    """Time of the first upward crossing of alpha1 through its mean."""
+    y = alpha1 - alpha1.mean()
+    up = np.nonzero((y[:-1] < 0) & (y[1:] >= 0))[0]
+    if len(up) == 0:
+        raise BagError('alpha1 never crosses its mean upward: cannot find cycle starts')
+    k = up[0]
+    return float(t[k] + (t[k + 1] - t[k]) * (-y[k]) / (y[k + 1] - y[k]))
+
+
+# ---------------------------------------------------------------------------------- cycles
+def _pose_at(series: Series, when: float) -> np.ndarray:
+    return np.array([np.interp(when, series.pose_t, series.pose[:, i]) for i in range(3)])
+
+
+def _integral(t: np.ndarray, y: np.ndarray, a: float, b: float) -> float:
+    """Trapezoidal integral of the sampled y(t) over [a, b] (endpoints interpolated)."""
+    inside = (t > a) & (t < b)
+    tt = np.concatenate(([a], t[inside], [b]))
+    yy = np.concatenate(([np.interp(a, t, y)], y[inside], [np.interp(b, t, y)]))
+    return float(np.trapezoid(yy, tt))
+
+
+def measure_cycle(series: Series, index: int, t0: float, period: float) -> Cycle:
+    t1 = t0 + period
+    p0, p1 = _pose_at(series, t0), _pose_at(series, t1)
+    c, s = math.cos(p0[2]), math.sin(p0[2])
+    dx, dy = p1[0] - p0[0], p1[1] - p0[1]
+    g = [c * dx + s * dy, -s * dx + c * dy, p1[2] - p0[2]]
+    power = series.effort[:, 0] * series.alpha_dot[:, 0]
+    energy = _integral(series.t, power, t0, t1)
+    return Cycle(index=index, t_start=t0, t_end=t1, displacement=[float(v) for v in g],
+                 speed=float(math.hypot(g[0], g[1]) / period), energy=energy,
+                 average_power=energy / period,
+                 efficiency=float(abs(g[0]) / energy) if energy > 0 else float('nan'))
+
+
+def analyze_bag(path: str | Path, *, joint_states: str | None = None, pose: str | None = None,
+                summary: str | None = None, skip_cycles: int = 1, keep_series: bool = False) -> SwimAnalysis:
+    """Analyse the swim recorded in ``path`` (bag directory or .mcap); BagError if impossible."""
+    if skip_cycles < 0:
+        raise BagError(f'skip_cycles must be >= 0 (got {skip_cycles})')
+    with BagReader(path) as reader:
+        js_topic = _pick_topic(reader, 'joint_states', JOINT_STATE_TYPE, joint_states, True)
+        pose_topic = _pick_topic(reader, 'pose', POSE_TYPE, pose, True)
+        summary_topic = _pick_topic(reader, 'summary', SUMMARY_TYPE, summary, summary is not None)
+        series, summaries = load(reader, js_topic, pose_topic, summary_topic)
+    notes: list[str] = []
+    values: dict[str, Any] = summaries[-1][1] if summaries else {}
+    if len(summaries) > 1:
+        notes.append(f'{len(summaries)} successful summaries recorded: the last one is compared')
+    if summary_topic and not summaries:
+        notes.append(f'{summary_topic} holds no successful optimization summary')
+
+    # analysis window: after the last summary (in simulation time)
+    start = series.t[0]
+    if summaries:
+        k = int(np.searchsorted(series.log_time, summaries[-1][0]))
+        if k < len(series.t):
+            start = max(start, series.t[k])
+        else:
+            notes.append('the summary arrived after the last joint state: using the whole recording')
+    end = min(series.t[-1], series.pose_t[-1])
+    start = max(start, series.pose_t[0])
+    in_window = (series.t >= start) & (series.t <= end)
+    t_win, a1_win = series.t[in_window], series.alpha[in_window, 0]
+    if len(t_win) < 10:
+        raise BagError('too few joint states after the summary to analyse')
+
+    period = values.get('period')
+    if isinstance(period, (int, float)) and period > 0:
+        period, period_source = float(period), 'summary'
+    else:
+        period, period_source = detect_period(t_win, a1_win), 'alpha1 autocorrelation'
+    coefficients = values.get('alpha1_coefficients')
+    model_alpha = None
+    if isinstance(coefficients, np.ndarray) and coefficients.ndim == 1 and len(coefficients) >= 3:
+        origin = phase_origin_from_model(t_win, a1_win, coefficients, period)
+        phase_source = 'phase 0 of the summary alpha1_coefficients'
+        phases = np.linspace(0.0, 1.0, 201)
+        a2 = values.get('alpha2_coefficients')
+        if isinstance(a2, np.ndarray) and a2.ndim == 1 and len(a2) >= 1:
+            model_alpha = np.column_stack([fourier_alpha(coefficients, phases), fourier_alpha(a2, phases)])
+    else:
+        origin = phase_origin_from_crossing(t_win, a1_win)
+        phase_source = 'upward crossing of alpha1 through its mean'
+    first = origin + math.ceil((start - origin) / period - 1e-9) * period
+    starts = []
+    t0 = first
+    while t0 + period <= end + 1e-9 * period:
+        starts.append(t0)
+        t0 += period
+    skipped = min(skip_cycles, max(0, len(starts) - 1))
+    if skipped < skip_cycles and starts:
+        notes.append(f'only {len(starts)} complete cycle(s): skipped {skipped} instead of {skip_cycles}')
+    starts = starts[skipped:]
+    if not starts:
+        raise BagError(f'no complete cycle of period {period:.6g} s in the recording '
+                       f'({end - start:.6g} s of data after the start)')
+    cycles = [measure_cycle(series, skipped + i, s, period) for i, s in enumerate(starts)]
+    return SwimAnalysis(bag=str(path), topics={'joint_states': js_topic, 'pose': pose_topic,
+                                               'summary': summary_topic},
+                        period=period, period_source=period_source, phase_source=phase_source,
+                        cycles=cycles, skipped_cycles=skipped, window=(float(start), float(end)),
+                        summary={k: v for k, v in values.items()
+                                 if isinstance(v, (int, float, str, bool)) or
+                                 (isinstance(v, np.ndarray) and v.size <= 64)},
+                        notes=notes, series=series if keep_series else None, model_alpha=model_alpha)
+
+
+# ---------------------------------------------------------------------------------- output
+def format_report(result: SwimAnalysis) -> str:
+    """Human-readable report."""
+    lines = [f'bag: {result.bag}',
+             f'topics: joint_states {result.topics["joint_states"]}, pose {result.topics["pose"]}, '
+             f'summary {result.topics["summary"] or "(none)"}',
+             f'period: {result.period:.6g} s ({result.period_source}); cycles start at {result.phase_source}',
+             f'cycles analysed: {len(result.cycles)} (skipped the first {result.skipped_cycles})',
+             '',
+             f'{"cycle":>5} {"t0 [s]":>10} {"g_x [L]":>11} {"g_y [L]":>11} {"g_th [rad]":>11} '
+             f'{"speed [L/s]":>12} {"energy":>11} {"power":>11} {"efficiency":>11}']
+    for c in result.cycles:
+        gx, gy, gt = c.displacement
+        lines.append(f'{c.index:>5} {c.t_start:>10.4f} {gx:>11.4e} {gy:>11.4e} {gt:>11.4e} '
+                     f'{c.speed:>12.5e} {c.energy:>11.5e} {c.average_power:>11.5e} {c.efficiency:>11.5e}')
+    mean, spread = result.mean, result.spread
+    lines.append(f'{"mean":>5} {"":>10} {mean["displacement"][0]:>11.4e} {mean["displacement"][1]:>11.4e} '
+                 f'{mean["displacement"][2]:>11.4e} {mean["speed"]:>12.5e} {mean["energy"]:>11.5e} '
+                 f'{mean["average_power"]:>11.5e} {mean["efficiency"]:>11.5e}')
+    if spread:
+        lines.append(f'{"std":>5} {"":>10} {"":>11} {"":>11} {"":>11} {spread["speed"]:>12.2e} '
+                     f'{spread["energy"]:>11.2e} {spread["average_power"]:>11.2e} {spread["efficiency"]:>11.2e}')
+    lines.append('units: L = body length, energy c L^3/s, power c L^3/s^2, efficiency L per c L^3/s')
+    comparison = result.comparison
+    if comparison:
+        frame = result.summary.get('frame', '?')
+        lines += ['', f"compared with the optimizer's summary (its frame: {frame}; measured: middle link):",
+                  f'{"figure":>14} {"measured":>13} {"predicted":>13} {"rel. diff":>10}']
+        for key, row in comparison.items():
+            lines.append(f'{key:>14} {row["measured"]:>13.6e} {row["predicted"]:>13.6e} '
+                         f'{row["relative_error"]:>+10.2%}')
+    elif result.topics['summary'] is None:
+        lines += ['', 'no optimizer summary recorded: nothing to compare with']
+    for note in result.notes:
+        lines.append(f'note: {note}')
+    return '\n'.join(lines)
+
+
+def plot(result: SwimAnalysis, png: str | Path) -> Path:
+    """PNG: the path, the gait in shape space and the power over a cycle."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    series = result.series
+    if series is None:
+        raise BagError('plot needs the analysis with keep_series=True')
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.6))
+    t0, t1 = result.cycles[0].t_start, result.cycles[-1].t_end
+    ax = axes[0]
+    ax.plot(series.pose[:, 0], series.pose[:, 1], color='0.75', lw=1, label='whole recording')
+    sel = (series.pose_t >= t0) & (series.pose_t <= t1)
+    ax.plot(series.pose[sel, 0], series.pose[sel, 1], color='C0', lw=1.5, label='analysed cycles')
+    marks = np.array([_pose_at(series, c.t_start) for c in result.cycles] + [_pose_at(series, t1)])
+    ax.plot(marks[:, 0], marks[:, 1], 'o', color='C3', ms=4, label='cycle starts')
+    ax.set_xlabel('x [L]')
+    ax.set_ylabel('y [L]')
+    ax.set_title('path of the middle link (world frame)')
+    ax.set_aspect('equal', adjustable='datalim')
+    ax.legend(fontsize=8)
+
+    ax = axes[1]
+    sel = (series.t >= t0) & (series.t <= t1)
+    ax.plot(series.alpha[sel, 0], series.alpha[sel, 1], color='C0', lw=1.2, label='recorded')
+    if result.model_alpha is not None:
+        ax.plot(result.model_alpha[:, 0], result.model_alpha[:, 1], '--', color='C1', lw=1.2,
+                label='optimizer prediction')
+    ax.set_xlabel(r'$\alpha_1$ (active) [rad]')
+    ax.set_ylabel(r'$\alpha_2$ (passive) [rad]')
+    ax.set_title('gait in shape space')
+    ax.set_aspect('equal', adjustable='datalim')
+    ax.legend(fontsize=8)
+
+    ax = axes[2]
+    power = series.effort[:, 0] * series.alpha_dot[:, 0]
+    grid = np.linspace(0.0, 1.0, 201)
+    curves = []
+    for c in result.cycles:
+        curve = np.interp(c.t_start + grid * result.period, series.t, power)
+        curves.append(curve)
+        ax.plot(grid, curve, color='C0', alpha=0.25, lw=0.8)
+    ax.plot(grid, np.mean(curves, axis=0), color='C0', lw=2, label='mean over cycles')
+    ax.axhline(result.mean['average_power'], color='C3', lw=1, ls=':', label='average power')
+    ax.set_xlabel(f'phase t / T  (T = {result.period:.4g} s)')
+    ax.set_ylabel(r'power $\tau_1 \dot\alpha_1$ [c L$^3$/s$^2$]')
+    ax.set_title('actuator power over a cycle')
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    png = Path(png)
+    if png.parent and not png.parent.exists():
+        png.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
+    return png
