@@ -239,23 +239,53 @@ def detect_period(t: np.ndarray, x: np.ndarray) -> float:
     if not np.any(y):
         raise BagError('alpha1 is constant: no gait to analyse')
     spectrum = np.fft.rfft(y, 2 * n)
-    acf = np.fft.irfft(spectrum * np.conj(spectrum))[:n]
+    acf = np.fft.irfft(spectrum * np.conj(spectrum))[:n] / (n - np.arange(n))   # unbiased
     acf /= acf[0]
     negative = np.nonzero(acf < 0)[0]
     if len(negative) == 0:
         raise BagError('cannot detect the gait period: alpha1 does not oscillate within the recording')
-    lag0 = negative[0]
-    peak = lag0 + int(np.argmax(acf[lag0:n // 2 + 1])) if lag0 < n // 2 else None
-    if peak is None or acf[peak] < 0.3:
+    lag0, last = negative[0], n // 2
+    if lag0 >= last:
         raise BagError('cannot detect the gait period (record at least two cycles, or record the '
                        "optimizer's summary topic)")
+    window = acf[lag0:last + 1]
+    best = float(window.max())
+    if best < 0.3:
+        raise BagError('cannot detect the gait period: alpha1 is not periodic enough (record the '
+                       "optimizer's summary topic)")
+    # the first local maximum that comes close to the best one (not a multiple of the period)
+    local = np.nonzero((window[1:-1] >= window[:-2]) & (window[1:-1] >= window[2:]) &
+                       (window[1:-1] >= 0.9 * best))[0]
+    peak = lag0 + 1 + int(local[0]) if len(local) else lag0 + int(np.argmax(window))
     if 0 < peak < n - 1:          # parabolic refinement
         a, b, c = acf[peak - 1], acf[peak], acf[peak + 1]
         denom = a - 2 * b + c
         shift = 0.5 * (a - c) / denom if denom else 0.0
     else:
         shift = 0.0
-    return float((peak + shift) * dt)
+    coarse = float((peak + shift) * dt)
+    return _refine_period(t, x, coarse)
+
+
+def _upward_crossings(t: np.ndarray, x: np.ndarray) -> np.ndarray:
+    y = x - x.mean()
+    k = np.nonzero((y[:-1] < 0) & (y[1:] >= 0))[0]
+    return t[k] + (t[k + 1] - t[k]) * (-y[k]) / (y[k + 1] - y[k])
+
+
+def _refine_period(t: np.ndarray, x: np.ndarray, coarse: float) -> float:
+    """Period from the first upward mean crossing and its match m periods later (precise)."""
+    crossings = _upward_crossings(t, x)
+    if len(crossings) < 2:
+        return coarse
+    first = crossings[0]
+    cycles = int((crossings[-1] - first) / coarse + 0.5)
+    if cycles < 1:
+        return coarse
+    match = crossings[np.argmin(np.abs(crossings - (first + cycles * coarse)))]
+    if abs(match - first - cycles * coarse) > 0.1 * coarse:
+        return coarse
+    return float((match - first) / cycles)
 
 
 def phase_origin_from_model(t: np.ndarray, alpha1: np.ndarray, coefficients: np.ndarray,
@@ -271,12 +301,10 @@ def phase_origin_from_model(t: np.ndarray, alpha1: np.ndarray, coefficients: np.
 
 def phase_origin_from_crossing(t: np.ndarray, alpha1: np.ndarray) -> float:
     """Time of the first upward crossing of alpha1 through its mean."""
-    y = alpha1 - alpha1.mean()
-    up = np.nonzero((y[:-1] < 0) & (y[1:] >= 0))[0]
-    if len(up) == 0:
+    crossings = _upward_crossings(t, alpha1)
+    if len(crossings) == 0:
         raise BagError('alpha1 never crosses its mean upward: cannot find cycle starts')
-    k = up[0]
-    return float(t[k] + (t[k + 1] - t[k]) * (-y[k]) / (y[k + 1] - y[k]))
+    return float(crossings[0])
 
 
 # ---------------------------------------------------------------------------------- cycles
