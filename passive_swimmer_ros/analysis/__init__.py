@@ -1,4 +1,4 @@
-"""The paper's comparisons (figs. 3-5 and 8-12) as numbers, figures and reports (no ROS).
+"""The paper's comparisons (figs. 3, 6 and 8-12) as numbers, figures and reports (no ROS).
 
 * comparisons.py: computations returning plain dicts (CCF-integral and constant-CCF predictions,
   frequency / scale sweeps, passive vs fully actuated tables, Bode and limit-cycle data);
