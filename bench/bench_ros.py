@@ -54,16 +54,19 @@ def status_of(box):
     return max(vals, key=lambda v: int(v['sequence'])) if vals else {}
 
 
-def bench_integrator(sw, res, sim_seconds=60.0):
+def bench_integrator(sw, res, sim_seconds=300.0):
     _, r, _ = res.sample(100)
     g = S.gait_from_samples(['alpha1'], np.arange(100) / 100 * res.period, r[:, :1])
     out = {}
-    for integ, span in (('collocation', sim_seconds), ('dop853', sim_seconds / 10)):
-        sim = S.SwimmerSim(sw, integrator=integ)
+    for integ, span, replay in (('collocation', sim_seconds, True), ('collocation, no replay', 30.0, False),
+                                ('dop853', 10.0, False)):
+        sim = S.SwimmerSim(sw, integrator=integ.split(',')[0])
+        sim.replay_enabled = replay
         sim.start(S.Drive(g, 0.0), 0.0)
         t0 = time.perf_counter()
         sim.advance(span)
         out[integ] = span / (time.perf_counter() - t0)
+        out[integ + ' replay_from'] = sim.stats.get('replay_from')
     return out
 
 
@@ -85,14 +88,21 @@ def bench_flat_out(msg, period, cycles, extra=(), subscribe=True):
             pub = cl.node.create_publisher(JointTrajectory, 'gait', LATCHED_QOS)
             cl.spin_until(lambda: pub.get_subscription_count() > 0 and status, 30, 'simulator', proc)
             pub.publish(msg)
-            cl.spin_until(lambda: status_of(status).get('state') == 'finished', 120, 'finished', proc)
+            cl.spin_until(lambda: status_of(status).get('state') in ('finished', 'failed'), 120, 'finished', proc)
             cl.spin_for(0.5)
             st = status_of(status)
+            if st['state'] != 'finished':
+                raise RuntimeError(f'simulator failed: {st}')
+            # steady state (after the transient): the node's rate between two late status messages
+            vals = sorted(({kv.key: kv.value for kv in s.values} for s in status), key=lambda v: int(v['sequence']))
+            recent = [v for v in vals if 'recent_real_time_factor' in v and v['state'] == 'running'
+                      and float(v['sim_time']) > 0.3 * cycles * period]
     finally:
         proc.stop()
     sim_s = cycles * period
     rtf_node = float(st['achieved_real_time_factor'])
-    res = {'sim_seconds': sim_s, 'rtf_node': rtf_node, 'published': int(st['messages_published'])}
+    res = {'sim_seconds': sim_s, 'rtf_node': rtf_node, 'published': int(st['messages_published']),
+           'rtf_recent': max([float(v['recent_real_time_factor']) for v in recent] or [float('nan')])}
     if subscribe and len(stamps) > 1:
         sec = np.array([np.frombuffer(b, '<i4', 1, 0)[0] + np.frombuffer(b, '<u4', 1, 4)[0] * 1e-9 for b in stamps])
         expected = int(round(sim_s * 100)) + 1
@@ -162,19 +172,20 @@ def main():
     print(f'gait: speed-optimal passive Purcell, period {period:.4f} s, speed {res.evaluation.speed:.6g}')
 
     integ = bench_integrator(sw, res)
-    print(f"[1] integrator alone: collocation {integ['collocation']:.0f} sim s/wall s, "
-          f"DOP853 (scipy solve_ivp, same RHS) {integ['dop853']:.0f} sim s/wall s "
-          f"({integ['collocation'] / integ['dop853']:.0f}x)")
+    print(f"[1] integrator alone (no ROS): collocation {integ['collocation']:.0f} sim s/wall s over 300 s "
+          f"(limit cycle replayed from t = {integ['collocation replay_from']:.1f} s), "
+          f"{integ['collocation, no replay']:.0f} without replay; "
+          f"DOP853 (scipy solve_ivp, rtol 1e-9, same right-hand side) {integ['dop853']:.1f}")
 
     cycles = int(np.ceil(300.0 / period))
     for label, extra, sub in (
-            ('all topics at 100 Hz, markers 10 Hz, no subscriber', (), False),
-            ('all topics at 100 Hz, markers 10 Hz, joint_states subscriber', (), True),
-            ('joint_states only at 100 Hz (pose/odom/markers unsubscribed, markers off)',
-             ('-p', 'marker_rate:=0.0'), True)):
+            ('joint_states, pose, odom at 100 Hz, markers 10 Hz, no subscriber', (), False),
+            ('joint_states at 100 Hz, pose/odom/markers 10 Hz (pose_rate:=10), no subscriber',
+             ('-p', 'pose_rate:=10.0'), False),
+            ('joint_states, pose, odom at 100 Hz, markers 10 Hz, a joint_states subscriber', (), True)):
         r = bench_flat_out(msg, period, cycles, extra, sub)
-        line = (f"[2] flat out ({label}): {r['sim_seconds']:.0f} sim s, node {r['rtf_node']:.0f}x real time, "
-                f"{r['published']} messages")
+        line = (f"[2] flat out ({label}): {r['sim_seconds']:.0f} sim s, node {r['rtf_node']:.0f}x real time "
+                f"overall (incl. the integrated transient), {r['rtf_recent']:.0f}x steady, {r['published']} messages")
         if 'received' in r:
             line += (f"; subscriber {r['rtf_subscriber']:.0f}x, received {r['received']}/{r['expected']} "
                      f"joint_states")

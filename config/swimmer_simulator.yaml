@@ -13,6 +13,7 @@ swimmer_simulator:
     rate: 100.0                      # joint_states, pose, odom (and /clock) per simulated second
     real_time_factor: 1.0            # simulated s per wall s; 0 = as fast as possible
     publish_clock: false             # publish /clock (stamps then start at 0 s)
+    pose_rate: 0.0                   # pose and odom per simulated second (0 = every output)
     marker_rate: 10.0                # markers per simulated second (0 = none)
     world_frame: world
     body_frame: middle_link

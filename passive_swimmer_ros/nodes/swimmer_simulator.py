@@ -338,27 +338,28 @@ class SwimmerSim:
             self._step()
         if t.min() < self.chunks[0].t0 - 1e-12:
             raise ValueError(f'state at t = {t.min():.6g} s is no longer stored')
-        return self._eval(t)[:, :5]
+        order = np.argsort(t, kind='stable')
+        out = np.empty((t.size, 5))
+        out[order] = self._eval(t[order])[:, :5]
+        return out
 
     def _eval(self, t):
+        """Chunk values at sorted times t."""
         ends = np.array([c.t_end for c in self.chunks])
-        idx = np.searchsorted(ends, t, side='left')
-        idx = np.minimum(idx, len(self.chunks) - 1)
-        out = None
-        for i in np.unique(idx):
-            sel = idx == i
-            v = self.chunks[i].eval(t[sel])
-            if out is None:
-                out = np.empty((t.size, v.shape[1]))
-            elif v.shape[1] < out.shape[1]:
-                out = out[:, :v.shape[1]]
-            out[sel] = v[:, :out.shape[1]]
-        return out
+        idx = np.minimum(np.searchsorted(ends, t, side='left'), len(self.chunks) - 1)
+        cuts = np.r_[0, np.flatnonzero(np.diff(idx)) + 1, t.size]
+        parts = [self.chunks[idx[a]].eval(t[a:b]) for a, b in zip(cuts[:-1], cuts[1:])]
+        width = min(p.shape[1] for p in parts)
+        return np.concatenate([p[:, :width] for p in parts]) if len(parts) > 1 else parts[0]
 
     def outputs(self, t) -> dict:
         """Everything published at times t: shape, rates, world pose, body twist, torques."""
         t = np.atleast_1d(np.asarray(t, float))
-        self.state(t[[0, -1]])                      # advance, check the range
+        self.advance(float(t[-1]))
+        if not self.chunks or self.chunks[-1].t_end < t[-1]:
+            self._step()
+        if t[0] < self.chunks[0].t0 - 1e-12:
+            raise ValueError(f'state at t = {t[0]:.6g} s is no longer stored')
         y = self._eval(t)
         a1, a1d = self.drive(t)
         a2 = y[:, 0]
@@ -609,6 +610,8 @@ SIM_PARAMS = MODEL_PARAMS + (
               'possible.', 'double', lo=0.0, hi=1e6),
     ParamSpec('publish_clock', False, 'Publish rosgraph_msgs/Clock on /clock (stamps then start '
               'at 0 s).', 'bool'),
+    ParamSpec('pose_rate', 0.0, 'Rate of pose and odom (Hz of simulated time, a divisor of rate; '
+              '0 = every output, i.e. rate).', 'double', lo=0.0, hi=10000.0),
     ParamSpec('marker_rate', 10.0, 'Rate of the markers (Hz of simulated time, a divisor of rate; '
               '0 = no markers).', 'double', lo=0.0, hi=10000.0),
     ParamSpec('initial_pose', [0.0, 0.0, 0.0], 'World pose x, y, theta of the middle link when '
@@ -877,7 +880,7 @@ class SwimmerSimulatorNode(Node):
         elif rtf > 0:
             max_n = max(1, int(round(0.002 * rate * rtf)))
         else:
-            max_n = 500
+            max_n = 2000
         k = self.k_next + np.arange(max_n)
         times = self.grid_t0 + k / rate
         if self.t_finish is not None:
@@ -908,12 +911,17 @@ class SwimmerSimulatorNode(Node):
         a, ad, tau = out['alpha'], out['alpha_dot'], out['tau']
         js = self.cdr_js.fill(n, sec=sec, nsec=nsec, p0=a[:, 0], p1=a[:, 1], v0=ad[:, 0], v1=ad[:, 1],
                               e0=tau[:, 0], e1=tau[:, 1])
-        x, y, th = out['pose'][:, 0], out['pose'][:, 1], out['pose'][:, 2]
+        prate = self.params.values['pose_rate']
+        every = max(1, int(round(self.params.values['rate'] / prate))) if prate > 0 else 1
+        pidx = np.nonzero((self.k_next + np.arange(n)) % every == 0)[0] if every > 1 else np.arange(n)
+        x, y, th = out['pose'][pidx, 0], out['pose'][pidx, 1], out['pose'][pidx, 2]
         qz, qw = _yaw_quat(th)
-        pose = self.cdr_pose.fill(n, sec=sec, nsec=nsec, x=x, y=y, qz=qz, qw=qw)
-        xi = out['xi']
-        odom = self.cdr_odom.fill(n, sec=sec, nsec=nsec, x=x, y=y, qz=qz, qw=qw,
+        m = pidx.size
+        pose = self.cdr_pose.fill(m, sec=sec[pidx], nsec=nsec[pidx], x=x, y=y, qz=qz, qw=qw)
+        xi = out['xi'][pidx]
+        odom = self.cdr_odom.fill(m, sec=sec[pidx], nsec=nsec[pidx], x=x, y=y, qz=qz, qw=qw,
                                   vx=xi[:, 0], vy=xi[:, 1], wz=xi[:, 2])
+        pose_rows = None if every == 1 else set(pidx.tolist())
         clock = self.cdr_clock.fill(n, sec=sec, nsec=nsec) if self.params.values['publish_clock'] else None
         markers = None
         mrate = self.params.values['marker_rate']
@@ -930,30 +938,40 @@ class SwimmerSimulatorNode(Node):
                     vals.update({f'sec{i}': sec[idx], f'nsec{i}': nsec[idx], f'x{i}': world[:, i, 0],
                                  f'y{i}': world[:, i, 1], f'qz{i}': mqz, f'qw{i}': mqw})
                 markers = (set(idx.tolist()), self.cdr_markers.fill(idx.size, **vals))
-        return n, js, pose, odom, clock, markers
+        return n, js, (pose_rows, pose), odom, clock, markers
 
     def _publish(self, batch):
-        n, js, pose, odom, clock, markers = batch
-        jsb, pb, ob = js.tobytes(), pose.tobytes(), odom.tobytes()
-        sj, sp, so = self.cdr_js.size, self.cdr_pose.size, self.cdr_odom.size
-        cb = clock.tobytes() if clock is not None else None
-        sc = self.cdr_clock.size
-        mset, mb, sm, mi = (markers[0], markers[1].tobytes(), self.cdr_markers.size, 0) if markers else (None, None, 0, 0)
+        """Publish a batch of serialized rows.  One output step = one row per topic; a batch of
+        several steps (flat out) goes topic by topic, each topic in time order."""
+        n, js, (pose_rows, pose), odom, clock, markers = batch
         pj, pp, po, pc, pm = (_raw_publish(p) for p in (self.pub_js, self.pub_pose, self.pub_odom,
                                                           self.pub_clock, self.pub_markers))
+
+        def rows(arr, size):
+            b = arr.tobytes()
+            return [b[i:i + size] for i in range(0, len(b), size)]
         count = 0
-        for i in range(n):
-            if cb is not None:
-                pc(cb[i * sc:(i + 1) * sc])
+        if n == 1:
+            if clock is not None:
+                pc(clock.tobytes())
                 count += 1
-            pj(jsb[i * sj:(i + 1) * sj])
-            pp(pb[i * sp:(i + 1) * sp])
-            po(ob[i * so:(i + 1) * so])
-            count += 3
-            if mset is not None and i in mset:
-                pm(mb[mi * sm:(mi + 1) * sm])
-                mi += 1
+            pj(js.tobytes())
+            count += 1
+            if pose.shape[0]:
+                pp(pose.tobytes())
+                po(odom.tobytes())
+                count += 2
+            if markers is not None:
+                pm(markers[1].tobytes())
                 count += 1
+        else:
+            for fn, arr, size in ((pc, clock, self.cdr_clock.size), (pj, js, self.cdr_js.size),
+                                  (pp, pose, self.cdr_pose.size), (po, odom, self.cdr_odom.size),
+                                  (pm, markers[1] if markers is not None else None, self.cdr_markers.size)):
+                if arr is not None and arr.shape[0]:
+                    r = rows(arr, size)
+                    deque(map(fn, r), maxlen=0)
+                    count += len(r)
         self.published += count
 
     # ------------------------------------------------------------------ requests
@@ -986,6 +1004,7 @@ class SwimmerSimulatorNode(Node):
     def _start_gait(self, gait: Gait):
         p = self.params.values
         first = self.sim is None
+        resumed = self.state != 'running'
         if first:
             self.sim = self._new_sim()
             clock_now = self.get_clock().now().nanoseconds
@@ -1007,7 +1026,10 @@ class SwimmerSimulatorNode(Node):
         self.sim.start(self.drive, t0)
         self.gait = gait
         self.prediction = {}
-        self.anchor = None
+        if first:       # real time: output t is due when the wall clock reaches its stamp
+            self.anchor = (t0, time.monotonic() - (self.get_clock().now().nanoseconds - clock_now) * 1e-9)
+        elif resumed:   # after a pause the stamps lag the wall clock; pace from now
+            self.anchor = None
         self._begin_cycles(t0)
         self.state = 'running'
         self.last_reason = ''
@@ -1069,15 +1091,24 @@ class SwimmerSimulatorNode(Node):
     t_finish = None
 
     def _frame_pose(self, pose, r):
-        from passive_swimmer_ros.physics import make_frame
-        beta, _ = make_frame(self.sw, self.params.values['frame']).offset(np.asarray(r, float))
+        key = (self.sw, self.params.values['frame'])
+        if getattr(self, '_frame_key', None) != key:
+            from passive_swimmer_ros.physics import make_frame
+            self._frame_obj, self._frame_key = make_frame(*key), key
+        beta, _ = self._frame_obj.offset(np.asarray(r, float))
         return se2_compose(pose, beta)
 
     def _boundary(self, t):
-        y = self.sim.state([t])[0]
-        a1, _ = self.drive([t])
-        r = np.array([float(a1[0]), y[0]])
-        return {'t': t, 'pose': y[1:4], 'r': r, 'E': y[4], 'frame_pose': self._frame_pose(y[1:4], r)}
+        return self._boundaries(np.array([t]))[0]
+
+    def _boundaries(self, t):
+        """State at cycle boundaries t (array): pose, shape, energy, pose in the status frame."""
+        y = self.sim.state(t)
+        a1, _ = self.drive(t)
+        r = np.stack([a1, y[:, 0]], axis=-1)
+        fp = self._frame_pose(y[:, 1:4], r)
+        return [{'t': float(t[i]), 'pose': y[i, 1:4], 'r': r[i], 'E': y[i, 4], 'frame_pose': fp[i]}
+                for i in range(t.size)]
 
     def _begin_cycles(self, t0):
         n_max = self.params.values['max_cycles']
@@ -1087,9 +1118,11 @@ class SwimmerSimulatorNode(Node):
     def _cycles(self, t_now):
         T = self.gait.period
         changed = False
-        while self.cycle['t_start'] + (self.cycle['n'] + 1) * T <= t_now + 1e-9:
+        n0 = self.cycle['n']
+        n1 = int(math.floor((t_now + 1e-9 - self.cycle['t_start']) / T))
+        bounds = self._boundaries(self.cycle['t_start'] + np.arange(n0 + 1, n1 + 1) * T) if n1 > n0 else []
+        for b in bounds:
             n = self.cycle['n'] + 1
-            b = self._boundary(self.cycle['t_start'] + n * T)
             a = self.cycle['last']
             d = se2_between(a['frame_pose'], b['frame_pose'])
             dm = se2_between(a['pose'], b['pose'])
@@ -1114,7 +1147,12 @@ class SwimmerSimulatorNode(Node):
             self.get_logger().info(f'finished {n_max} cycles: holding (a new gait or ~/reset restarts)')
             changed = True
         if changed:
-            self._publish_status()
+            # status: on every state change, else at most 5 per wall second (flat-out runs
+            # complete hundreds of cycles per second)
+            now = time.monotonic()
+            if self.state != 'running' or self.cycle['n'] <= 3 or now - getattr(self, '_last_status', 0.0) > 0.2:
+                self._last_status = now
+                self._publish_status()
         self.sim.forget_before(t_now - 1.5 * T)
 
     # ------------------------------------------------------------------ status
@@ -1138,9 +1176,14 @@ class SwimmerSimulatorNode(Node):
                      _kv('cycles_completed', int(self.cycle['n'])),
                      _kv('alpha1_coefficients', self.gait.coefficients)]
             if self.wall_start is not None:
-                wall = time.monotonic() - self.wall_start
+                now = time.monotonic()
+                wall = now - self.wall_start
                 if wall > 0:
                     vals.append(_kv('achieved_real_time_factor', float((self._t_now() - self.sim_start) / wall)))
+                prev = getattr(self, '_rtf_mark', None)
+                if prev is not None and now - prev[1] > 0.05 and self._t_now() > prev[0]:
+                    vals.append(_kv('recent_real_time_factor', float((self._t_now() - prev[0]) / (now - prev[1]))))
+                self._rtf_mark = (self._t_now(), now)
             if hist:
                 last = hist[-1]
                 for k, v in last.items():
