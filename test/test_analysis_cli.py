@@ -13,7 +13,7 @@ FAST = ['--quick', '--waypoints', '48', '--frequencies', '5', '--scales', '0.5,1
 
 def test_figures_writes_pngs_and_reports(tmp_path, capsys):
     out = tmp_path / 'figs'
-    rc = cli.main(['figures', '--swimmer', 'purcell', '--out', str(out)] + FAST)
+    rc = cli.main(['figures', '--swimmer', 'purcell', '--out', str(out), '--dpi', '60'] + FAST)
     captured = capsys.readouterr()
     assert rc == 0, captured.err
     names = sorted(os.listdir(out))
@@ -21,7 +21,7 @@ def test_figures_writes_pngs_and_reports(tmp_path, capsys):
     for name in expected:
         assert name in names
         data = (out / name).read_bytes()
-        assert data[:8] == b'\x89PNG\r\n\x1a\n' and len(data) > 20_000
+        assert data[:8] == b'\x89PNG\r\n\x1a\n' and len(data) > 10_000
     assert 'report.md' in names and 'report.json' in names
     report = json.loads((out / 'report.json').read_text())
     d = report['swimmers']['purcell']

@@ -116,6 +116,8 @@ def cmd_figures(args) -> int:
         raise ValueError('--out DIR is required')
     kinds = swimmer_kinds(args.swimmer)
     opts = _options(args)
+    if not 30 <= args.dpi <= 600:
+        raise ValueError(f'--dpi must be in 30..600 (got {args.dpi})')
     out = os.path.abspath(args.out)
     if os.path.exists(out) and not os.path.isdir(out):
         raise ValueError(f'--out {args.out!r} exists and is not a directory')
@@ -127,7 +129,7 @@ def cmd_figures(args) -> int:
     _, result = run_study(kinds, opts, progress=say)
     from .figures import write_figures
     from .report import markdown
-    paths = write_figures(result, out, progress=say)
+    paths = write_figures(result, out, progress=say, dpi=args.dpi)
     pub = public(result)
     pub['figures'] = [os.path.basename(p) for p in paths]
     argv = getattr(args, '_argv', None) or sys.argv[1:]
@@ -155,6 +157,7 @@ def register(subparsers):
                                           'the fig. 12 panels, as PNG files plus report.md and report.json.')
     add_common_arguments(p)
     p.add_argument('--out', required=True, metavar='DIR', help='output directory (created if needed)')
+    p.add_argument('--dpi', type=int, default=130, help='PNG resolution (default 130)')
     p.set_defaults(func=_guard('figures', cmd_figures))
     return subparsers
 

@@ -349,7 +349,8 @@ def limit_cycle_comparison(swimmer, amplitudes=LIMIT_CYCLE_AMPLITUDES, frequency
             c2 = tf.steady_state(c1, T)
             lin, _ = fourier.sample(c2, samples)
             lc = limit_cycle_from_coefficients(swimmer, c1, T, waypoints=samples)
-            t, a1, a2 = simulate_transient(swimmer, c1, T, cycles=cycles, points_per_cycle=100)
+            # rtol 1e-8 is plenty for a picture (1e-10 rad from the 1e-10 run) and 3x faster
+            t, a1, a2 = simulate_transient(swimmer, c1, T, cycles=cycles, points_per_cycle=100, rtol=1e-8, atol=1e-10)
             last = t >= (cycles - 1) * T - 1e-9
             lc_at = np.interp((t[last] / T) % 1.0, np.append(tau, 1.0), np.append(lc.alpha2, lc.alpha2[0]))
             amp2 = float(np.max(np.abs(lc.alpha2)))

@@ -18,14 +18,14 @@ PASSIVE = '#d62728'
 DPI = 130
 
 
-def _figure(w, h):
-    fig = Figure(figsize=(w, h), dpi=DPI)
+def _figure(w, h, dpi=DPI):
+    fig = Figure(figsize=(w, h), dpi=dpi)
     FigureCanvasAgg(fig)
     return fig
 
 
-def _save(fig, path):
-    fig.savefig(path, dpi=DPI)
+def _save(fig, path, dpi=DPI):
+    fig.savefig(path, dpi=dpi)
     return path
 
 
@@ -67,13 +67,13 @@ def _ccf_background(ax, grid, D, vmax, cmap='PuOr_r'):
     return im
 
 
-def figure_ccf_gaits(d, path):
+def figure_ccf_gaits(d, path, dpi=DPI):
     m = d['ccf_map']
     g = np.asarray(m['_grid'])
     D = np.asarray(m['_ccf_x'])
     vmax = float(np.max(np.abs(D)))
     jl = d.get('joint_limit', None)
-    fig = _figure(13.0, 6.2)
+    fig = _figure(13.0, 6.2, dpi)
     axes = [fig.add_axes([0.06, 0.11, 0.36, 0.76]), fig.add_axes([0.50, 0.11, 0.36, 0.76])]
     cax = fig.add_axes([0.89, 0.11, 0.015, 0.76])
     fa = d['optima']['fully-actuated']
@@ -126,12 +126,12 @@ def figure_ccf_gaits(d, path):
                Line2D([], [], color='0.4', lw=0.8, ls='--', label='joint limit')]
     fig.legend(handles=handles, loc='lower center', ncol=4, fontsize=9, frameon=False, bbox_to_anchor=(0.47, 0.0))
     fig.suptitle(f'Constraint curvature and optimal gaits ({_sub(d)})', fontsize=12, y=0.995)
-    return _save(fig, path)
+    return _save(fig, path, dpi)
 
 
 # --------------------------------------------------------------------------- power over a cycle
-def figure_power(d, path):
-    fig = _figure(12.0, 7.4)
+def figure_power(d, path, dpi=DPI):
+    fig = _figure(12.0, 7.4, dpi)
     gs = fig.add_gridspec(2, 2, height_ratios=[1.6, 1.0], hspace=0.42, wspace=0.28,
                           left=0.08, right=0.98, top=0.88, bottom=0.08)
     et = d.get('efficiency_table', {})
@@ -170,16 +170,16 @@ def figure_power(d, path):
         ax2.legend(fontsize=8, loc='upper right', ncol=2)
         ax2.ticklabel_format(axis='y', style='sci', scilimits=(-2, 3))
     fig.suptitle(f'Power over one cycle, {_name(d)} swimmer ({_sub(d)})', fontsize=12)
-    return _save(fig, path)
+    return _save(fig, path, dpi)
 
 
 # --------------------------------------------------------------------------- Bode
-def figure_bode(d, path):
+def figure_bode(d, path, dpi=DPI):
     b = d['bode']
     w = np.asarray(b['_omega'])
     wc = b['corner_frequency_rad_s']
     insets = b['insets']
-    fig = _figure(10.0, 8.6)
+    fig = _figure(10.0, 8.6, dpi)
     n = len(insets)
     gs = fig.add_gridspec(3, n, height_ratios=[1.05, 1.5, 1.5], hspace=0.45, wspace=0.35,
                           left=0.1, right=0.97, top=0.9, bottom=0.07)
@@ -224,14 +224,14 @@ def figure_bode(d, path):
                   f"K_eq = {b['K_eq']:.4g}, C_eq = {b['C_eq']:.4g}", fontsize=10)
     fig.suptitle(f'Passive-joint transfer function, {_name(d)} swimmer (k = {d["stiffness"]:g});\n'
                  'insets: steady-state gait (linear model) for α₁ = sin ωt', fontsize=11)
-    return _save(fig, path)
+    return _save(fig, path, dpi)
 
 
 # --------------------------------------------------------------------------- limit cycles
-def figure_limit_cycles(d, path):
+def figure_limit_cycles(d, path, dpi=DPI):
     lc = d['limit_cycles']
     facs = lc['frequency_factors']
-    fig = _figure(6.2 * len(facs) + 0.4, 4.9)
+    fig = _figure(6.2 * len(facs) + 0.4, 4.9, dpi)
     axes = [fig.add_subplot(1, len(facs), i + 1) for i in range(len(facs))]
     for ax, fac in zip(axes, facs):
         for case in (c for c in lc['cases'] if c['omega_over_corner'] == fac):
@@ -259,7 +259,7 @@ def figure_limit_cycles(d, path):
     fig.suptitle(f'Limit cycles for α₁ = A sin ωt, A = {", ".join(f"{a:g}" for a in lc["amplitudes"])} rad, '
                  f'{_name(d)} swimmer', fontsize=11)
     fig.subplots_adjust(left=0.07, right=0.98, top=0.86, bottom=0.2, wspace=0.22)
-    return _save(fig, path)
+    return _save(fig, path, dpi)
 
 
 # --------------------------------------------------------------------------- fig 12
@@ -272,11 +272,11 @@ def _pred_plot(ax, x, s, key, exact_label='exact (simulation)', grey=False, log=
          label='constant CCF (link frame, D(0) × area)')
 
 
-def figure_fig12(d, path):
+def figure_fig12(d, path, dpi=DPI):
     fs = d['frequency_sweeps']
     ss = d['scale_sweeps']
     fc = d['bode']['corner_frequency_hz'] if 'bode' in d else None
-    fig = _figure(15.5, 9.2)
+    fig = _figure(15.5, 9.2, dpi)
     axes = fig.subplots(2, 3)
     unit_v = 'forward speed [body lengths / s]'
     unit_e = 'efficiency |g_x| / E [body lengths / energy]'
@@ -349,7 +349,7 @@ def figure_fig12(d, path):
     fig.suptitle(f'Exact simulation vs CCF predictions (cf. paper Fig. 12), {_name(d)} swimmer ({_sub(d)})',
                  fontsize=12)
     fig.subplots_adjust(left=0.06, right=0.99, top=0.91, bottom=0.07, wspace=0.28, hspace=0.35)
-    return _save(fig, path)
+    return _save(fig, path, dpi)
 
 
 FIGURES = (('ccf_gaits', figure_ccf_gaits, 'maps'),
@@ -359,7 +359,7 @@ FIGURES = (('ccf_gaits', figure_ccf_gaits, 'maps'),
            ('fig12', figure_fig12, 'sweeps'))
 
 
-def write_figures(result: dict, out_dir: str, progress=None) -> list:
+def write_figures(result: dict, out_dir: str, progress=None, dpi=DPI) -> list:
     """All figures for every swimmer in `result` (from comparisons.run_study); returns the paths."""
     os.makedirs(out_dir, exist_ok=True)
     paths = []
@@ -373,5 +373,5 @@ def write_figures(result: dict, out_dir: str, progress=None) -> list:
             path = os.path.join(out_dir, f'{stem}_{kind}.png')
             if progress is not None:
                 progress(f'writing {path}')
-            paths.append(fn(d, path))
+            paths.append(fn(d, path, dpi))
     return paths
