@@ -352,7 +352,7 @@ def limit_cycle_comparison(swimmer, amplitudes=LIMIT_CYCLE_AMPLITUDES, frequency
             # rtol 1e-8 is plenty for a picture (1e-10 rad from the 1e-10 run) and 3x faster
             t, a1, a2 = simulate_transient(swimmer, c1, T, cycles=cycles, points_per_cycle=100, rtol=1e-8, atol=1e-10)
             last = t >= (cycles - 1) * T - 1e-9
-            lc_at = np.interp((t[last] / T) % 1.0, np.append(tau, 1.0), np.append(lc.alpha2, lc.alpha2[0]))
+            lc_at = fourier.evaluate_at(fourier.fit(lc.alpha2, samples // 2 - 1), (t[last] / T) % 1.0)[0]
             amp2 = float(np.max(np.abs(lc.alpha2)))
             r_exact = np.stack([lc.alpha1, lc.alpha2], -1)
             r_lin = np.stack([lc.alpha1, lin], -1)
