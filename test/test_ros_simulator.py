@@ -298,14 +298,37 @@ def test_bad_gaits_are_rejected_and_the_previous_gait_keeps_running():
             cl.spin_until(lambda: float(latest(status).get('gait_period', 0)) == 3.0, 10, 'new gait', proc)
             cl.spin_for(1.0)
             assert proc.alive()
+            n_switch = len(js)
+            # parameters: refused with a reason, accepted ones change the model on the fly
+            node = 'swimmer_simulator'
+            for bad, word in (({'stiffness': -1.0}, 'stiffness'), ({'swimmer': 'eel'}, 'purcell'),
+                              ({'initial_shape': [0.0, 9.0]}, 'initial_shape'), ({'integrator': 'euler'}, 'dop853'),
+                              ({'max_cycles': -2}, 'max_cycles')):
+                (r,) = cl.set_parameters(node, proc=proc, **bad)
+                assert not r.successful and word in r.reason, (bad, r.reason)
+            assert cl.set_parameters(node, proc=proc, stiffness=0.02)[0].successful
+            cl.spin_until(lambda: latest(status).get('predicted_speed') and
+                          'stiffness=0.02' in proc.output(), 10, 'new model', proc)
+            # ~/reset: back to the initial pose, the gait restarts
+            from std_srvs.srv import Trigger
+            from geometry_msgs.msg import PoseStamped
+            poses = cl.collect(PoseStamped, 'pose')
+            cl.spin_for(0.3)
+            r = cl.call(Trigger, '/swimmer_simulator/reset', proc=proc)
+            assert r.success and 'reset' in r.message
+            assert max(np.hypot(m.pose.position.x, m.pose.position.y) for m in poses) > 5e-3
+            cl.spin_until(lambda: any(np.hypot(m.pose.position.x, m.pose.position.y) < 1e-3
+                                      for m in poses[-20:]), 10, 'pose back at the origin', proc)
+            assert int(latest(status)['cycles_completed']) == 0
     finally:
         rc = proc.stop(signal.SIGTERM)
     assert_clean_exit(proc, rc)
     q = np.array([m.position[0] for m in js])
     t = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in js])
     assert np.all(np.diff(t) > 0)
+    q = q[:n_switch]
     assert np.max(np.abs(np.diff(q))) < 0.05, 'alpha1 continuous across the gait change'
-    assert len(js) > n_before
+    assert n_switch > n_before
 
 
 @pytest.mark.ros
@@ -316,12 +339,14 @@ def test_real_time_rate_and_external_clock():
 
     from passive_swimmer_ros.nodes.common import LATCHED_QOS, STREAM_QOS
     domain = new_domain()
-    proc = NodeProcess.module(MODULE, domain)                              # real time, 100 Hz
+    proc = NodeProcess.module(MODULE, domain, ros_args=['-p', 'pose_rate:=25.0'])  # real time, 100 Hz
     ext = NodeProcess.module(MODULE, domain, ros_args=['-r', '__node:=follower', '-r', 'joint_states:=follower/js',
                                                        '-p', 'use_sim_time:=true', '-p', 'real_time_factor:=0.0'])
     try:
         with RosClient(domain) as cl:
+            from geometry_msgs.msg import PoseStamped
             js = cl.collect(JointState, 'joint_states')
+            poses = cl.collect(PoseStamped, 'pose')
             fjs = cl.collect(JointState, 'follower/js')
             pub = cl.node.create_publisher(JointTrajectory, 'gait', LATCHED_QOS)
             clk = cl.node.create_publisher(Clock, '/clock', STREAM_QOS)
@@ -344,6 +369,9 @@ def test_real_time_rate_and_external_clock():
         assert_clean_exit(p, rc)
     rate = n / wall
     assert 80 < rate < 120, f'{rate:.1f} Hz'
+    own = [m for m in poses if m.header.stamp.sec < 1000 or abs(m.header.stamp.sec - js[-1].header.stamp.sec) < 100]
+    pst = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in own if m.header.stamp.sec > 1000])
+    assert np.allclose(np.diff(pst), 0.04, atol=1e-6), 'pose_rate 25 Hz'
     st = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in js])
     assert np.allclose(np.diff(st), 0.01, atol=1e-6)
     assert abs(st[-1] - time.time()) < 5.0        # real-time stamps are wall-clock ROS time
