@@ -45,7 +45,11 @@ def string_cdr(text: str) -> bytes:
 
 
 def make_bag(path: Path, n: int = 500, **writer_options) -> dict[str, list[bytes]]:
-    """A bag with /joint_states (n messages, 1 kHz), a latched /latched and /robot/pose (n/10)."""
+    """A bag with /joint_states (n messages, 1 kHz), a latched /latched and /robot/pose (n/10).
+
+    Every payload is a multiple of 4 bytes long, as DDS delivers serialized messages (it pads
+    them), so a replay of this bag records the very same bytes.
+    """
     PoseStamped = STORE.types['geometry_msgs/msg/PoseStamped']
     Header = STORE.types['std_msgs/msg/Header']
     Time = STORE.types['builtin_interfaces/msg/Time']
@@ -57,7 +61,7 @@ def make_bag(path: Path, n: int = 500, **writer_options) -> dict[str, list[bytes
         js = bag.add_topic(TopicInfo('/joint_states', 'sensor_msgs/msg/JointState', (RELIABLE,)))
         latched = bag.add_topic(TopicInfo('/latched', 'std_msgs/msg/String', (LATCHED,)))
         pose = bag.add_topic(TopicInfo('/robot/pose', 'geometry_msgs/msg/PoseStamped', (RELIABLE, RELIABLE)))
-        data = string_cdr('hello')
+        data = string_cdr('hello!!')
         bag.write(latched, data, T0)
         written['/latched'].append(data)
         for i in range(n):

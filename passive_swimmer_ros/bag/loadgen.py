@@ -81,10 +81,12 @@ def main(argv: list[str] | None = None) -> int:
                 durability=DurabilityPolicy.TRANSIENT_LOCAL))
             latched.publish(String(data='latched hello'))
         deadline = time.monotonic() + args.wait_timeout
-        while publisher.get_subscription_count() < args.wait_subscribers:
+        waiting = [publisher] + ([latched] if latched is not None else [])
+        while any(p.get_subscription_count() < args.wait_subscribers for p in waiting):
             if time.monotonic() > deadline:
-                print(f'loadgen: error: no {args.wait_subscribers} subscriber(s) on {args.topic} '
-                      f'within {args.wait_timeout} s', file=sys.stderr)
+                print(f'loadgen: error: no {args.wait_subscribers} subscriber(s) on '
+                      f'{", ".join(p.topic_name for p in waiting)} within {args.wait_timeout} s',
+                      file=sys.stderr)
                 return 3
             time.sleep(0.02)
         print('READY', flush=True)

@@ -90,7 +90,8 @@ class McapFileWriter:
     """
 
     def __init__(self, path: str | os.PathLike, *, compression: str = 'none',
-                 chunk_size: int = DEFAULT_CHUNK_SIZE, library: str = 'passive_swimmer_ros'):
+                 chunk_size: int = DEFAULT_CHUNK_SIZE, library: str = 'passive_swimmer_ros',
+                 compression_ratio: float = 1.0):
         if compression not in COMPRESSIONS:
             raise BagError(f'compression must be one of {", ".join(COMPRESSIONS)} (got {compression!r})')
         if chunk_size < 1024:
@@ -111,7 +112,8 @@ class McapFileWriter:
         self._metadata_indexes: list[MetadataIndex] = []
         self._chunk_indexes: list[ChunkIndex] = []
         self._chunk = bytearray()
-        self._compression_ratio = 1.0          # compressed / raw size of the last chunk
+        # compressed / raw size of the last chunk (a previous file's ratio is a good first guess)
+        self._compression_ratio = float(compression_ratio) if self._compressor else 1.0
         self._index: list[list[int]] = [[]]   # per channel id: [log_time, offset, log_time, ...]
         self.stats = FileStatistics()
         self._closed = False
@@ -156,6 +158,11 @@ class McapFileWriter:
     def size(self) -> int:
         """File size estimate: bytes written plus the open chunk as it will be compressed."""
         return self._position + int(len(self._chunk) * self._compression_ratio)
+
+    @property
+    def compression_ratio(self) -> float:
+        """Compressed / raw size of the last chunk written (1.0 without compression)."""
+        return self._compression_ratio
 
     @property
     def pending_message_count(self) -> int:

@@ -178,8 +178,12 @@ class BagMetadata:
             raise BagError(f'invalid bag metadata: {type(exc).__name__} {exc}') from None
 
 
-def write_metadata(bag_dir: str | os.PathLike, metadata: BagMetadata) -> Path:
-    """Write ``bag_dir/metadata.yaml`` atomically (temporary file, fsync, rename)."""
+def write_metadata(bag_dir: str | os.PathLike, metadata: BagMetadata, fsync: bool = True) -> Path:
+    """Write ``bag_dir/metadata.yaml`` atomically (temporary file, rename).
+
+    The rename alone makes the update atomic for a process that dies (SIGKILL); ``fsync``
+    also makes it survive a power cut, at the price of a disk round trip.
+    """
     bag_dir = Path(bag_dir)
     target = bag_dir / METADATA_FILENAME
     fd, tmp = tempfile.mkstemp(prefix='.metadata.', suffix='.yaml.tmp', dir=bag_dir)
@@ -187,7 +191,8 @@ def write_metadata(bag_dir: str | os.PathLike, metadata: BagMetadata) -> Path:
         with os.fdopen(fd, 'w', encoding='utf-8') as out:
             out.write(metadata.to_yaml())
             out.flush()
-            os.fsync(out.fileno())
+            if fsync:
+                os.fsync(out.fileno())
         os.replace(tmp, target)
     except BaseException:
         try:

@@ -83,6 +83,20 @@ def validate_options(compression: str, max_bag_size: int, max_bag_duration: floa
                        f'(got {max_bag_duration!r})')
 
 
+def _fsync_path(path: Path) -> None:
+    """fsync a file or a directory (its entries), ignoring what the platform refuses."""
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
 class BagWriter:
     """Writes one bag directory; see the module docstring.  Not thread-safe (one writer thread)."""
 
@@ -190,10 +204,11 @@ class BagWriter:
     def _file_name(self, index: int) -> str:
         return f'{self.name}_{index}.mcap'
 
-    def _open_file(self) -> None:
+    def _open_file(self, compression_ratio: float = 1.0) -> None:
         index = len(self._closed_files)
         self._file = McapFileWriter(self.path / self._file_name(index), compression=self._compression,
-                                    chunk_size=self._chunk_size, library=library_identifier())
+                                    chunk_size=self._chunk_size, library=library_identifier(),
+                                    compression_ratio=compression_ratio)
         self._file_first_time = None
         self._schema_ids = {}
         for topic, definition in zip(self._topics, self._definitions):
@@ -221,31 +236,37 @@ class BagWriter:
                            files=files, custom_data=dict(meta.custom_data), ros_distro=meta.ros_distro,
                            empty_starting_time=meta.empty_starting_time)
 
-    def _close_file(self) -> None:
+    def _close_file(self, fsync: bool) -> None:
         assert self._file is not None
         self._file.flush()
         self._file.add_metadata(MCAP_METADATA_NAME, {
             MCAP_METADATA_KEY: self._snapshot(include_current=True).serialized_for_mcap()})
         info = self._current_file_info()
-        stats = self._file.close()
+        stats = self._file.close(fsync=fsync)
         for channel_id, n in stats.channel_counts.items():
             self._counts_in_closed_files[channel_id] += n
         self._closed_files.append(info)
         self._file = None
 
     def _split(self) -> None:
-        self._close_file()
-        write_metadata(self.path, self._snapshot(include_current=False))
-        self._open_file()
+        # no fsync here: a split happens while recording, and the page cache already keeps
+        # the data safe from a dying process; close() syncs everything once at the end
+        ratio = self._file.compression_ratio
+        self._close_file(fsync=False)
+        write_metadata(self.path, self._snapshot(include_current=False), fsync=False)
+        self._open_file(compression_ratio=ratio)
 
     def close(self) -> BagMetadata:
         """Finish the last file and write metadata.yaml; returns the bag's metadata."""
         if self._closed:
             return self._snapshot(include_current=False)
-        self._close_file()
+        self._close_file(fsync=True)
         self._closed = True
         metadata = self._snapshot(include_current=False)
         write_metadata(self.path, metadata)
+        for info in self._closed_files[:-1]:          # split files were closed without a sync
+            _fsync_path(self.path / info.path)
+        _fsync_path(self.path)
         return metadata
 
     def __enter__(self) -> 'BagWriter':

@@ -60,6 +60,7 @@ SERVICE_PERIOD = 0.02                 # s between executor turns (services, para
 BATCH_TARGET = 100                    # a drain taking fewer messages is followed by ...
 BATCH_PAUSE = 0.001                   # ... this pause (s); queue_depth must cover it
 MAX_TAKE_PER_TOPIC = 5000             # per drain pass, so one busy topic cannot starve the others
+STARTUP_DISCOVERY = 0.5              # s to let discovery find the requested topics at start
 STOP_QUIET = 0.05                     # s without messages that ends the final drain ...
 STOP_MAX_DRAIN = 0.5                  # ... or at most this long after a stop was asked for
 
@@ -165,9 +166,18 @@ class BagRecorder(Node):
 
     # ------------------------------------------------------------------ discovery
     def _check_initial_topics(self) -> list[tuple[str, str]]:
-        """Requested topics already in the graph: their type must be known (else StartupError)."""
+        """Requested topics already in the graph: their type must be known (else StartupError).
+
+        Discovery of the existing graph takes a moment: wait up to STARTUP_DISCOVERY seconds
+        for the requested topics to show up before deciding which ones exist now.
+        """
         found = []
-        graph = dict(self.get_topic_names_and_types())
+        deadline = time.monotonic() + STARTUP_DISCOVERY
+        while True:
+            graph = dict(self.get_topic_names_and_types())
+            if not self._requested or self._requested <= set(graph) or time.monotonic() >= deadline:
+                break
+            time.sleep(0.02)
         for name in sorted(self._requested):
             types = graph.get(name)
             if not types:
