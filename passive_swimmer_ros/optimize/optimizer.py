@@ -340,7 +340,7 @@ def optimize_fully_actuated(swimmer, fourier_order=4, joint_limit=2.0, frame=DEF
     P = 1e-3 if power is None else float(power)
     s = o['s']
     T = s / np.sqrt(P)   # constant-power execution: s = sqrt(P) T
-    c1r, c2r = constant_power_coefficients(swimmer, c1, c2, order_out=max(order, 12))
+    c1r, c2r = constant_power_coefficients(swimmer, c1, c2, order_out=max(order, 32), n=2048)
     ev = evaluate_gait(swimmer, c1r, T, alpha2_coefficients=c2r, frame=frame, waypoints=max(128, waypoints))
     eta2 = float(o['f'])
     extra = {'displacement_per_path_length': eta2, 'g_x': float(np.hypot(o['g'][0], o['g'][1])), 's': float(s),
