@@ -61,6 +61,19 @@ def new_domain() -> int:
             time.sleep(0.5)
 
 
+_live: list = []
+
+
+def _kill_leftovers():
+    """Safety net: never leave a node process behind when a test run ends (even on errors)."""
+    for p in list(_live):
+        p.kill()
+
+
+import atexit  # noqa: E402
+atexit.register(_kill_leftovers)
+
+
 class NodeProcess:
     """A node started as `python -m module --ros-args ...` (or any argv) in its own session."""
 
@@ -74,6 +87,7 @@ class NodeProcess:
         self.argv = list(argv)
         self.proc = subprocess.Popen(self.argv, stdout=self._out, stderr=subprocess.STDOUT, env=env,
                                      cwd=str(ROOT), start_new_session=True)
+        _live.append(self)
 
     @classmethod
     def module(cls, module: str, domain: int, ros_args=(), args=(), **kw):
@@ -100,12 +114,16 @@ class NodeProcess:
                 self.proc.wait(5)
                 raise AssertionError(f'{self.name} did not exit within {timeout} s after {sig!r}:\n'
                                      + self.output()[-3000:])
+        if self in _live:
+            _live.remove(self)
         return self.proc.returncode
 
     def kill(self):
         if self.proc.poll() is None:
             self.proc.kill()
             self.proc.wait(5)
+        if self in _live:
+            _live.remove(self)
 
 
 def deep_qos(depth: int = 50000):

@@ -91,7 +91,10 @@ def _domain(args) -> int:
 
 
 def _die_with_parent():
-    """Children get SIGTERM if the bring-up itself dies (Linux; best effort)."""
+    """In the child before exec: default SIGINT/SIGTERM (a background shell job inherits SIGINT
+    ignored) and SIGTERM if the bring-up itself dies (Linux prctl; best effort)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     try:
         libc = ctypes.CDLL('libc.so.6', use_errno=True)
         libc.prctl(1, signal.SIGTERM)    # PR_SET_PDEATHSIG
@@ -412,9 +415,17 @@ def print_table(s: dict):
     print(f"  logs: {s['logs']}")
 
 
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
 def main(args=None) -> int:
     argv = list(sys.argv[1:] if args is None else args)
     a = parse_args(argv)
+    # Ctrl-C and SIGTERM both stop the run cleanly (also when started as a background job,
+    # which inherits SIGINT ignored)
+    signal.signal(signal.SIGINT, _interrupt)
+    signal.signal(signal.SIGTERM, _interrupt)
     try:
         b = Bringup(a)
     except BringupError as exc:
@@ -424,6 +435,7 @@ def main(args=None) -> int:
         summary = b.run()
     except KeyboardInterrupt:
         signal.signal(signal.SIGINT, signal.SIG_IGN)    # cleanup is bounded by timeouts
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
         b.say('interrupted: stopping the nodes')
         b.close_ros()
         b.stop_children()
