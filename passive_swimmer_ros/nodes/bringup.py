@@ -44,8 +44,9 @@ def parse_args(argv):
         prog='passive_swimmer_bringup',
         description='Run the gait optimizer, the swimmer simulator and the bag recorder together: '
                     'optimize a gait, swim it for a few cycles, record everything, print a summary.')
-    ap.add_argument('--swimmer', default='purcell', choices=('purcell', 'tlink'))
-    ap.add_argument('--objective', default='speed', choices=tuple(OBJECTIVES))
+    ap.add_argument('--swimmer', default='purcell', choices=('purcell', 'tlink'), help='default purcell')
+    ap.add_argument('--objective', default='speed', choices=tuple(OBJECTIVES),
+                    help='gait to optimize (default speed); fully-actuated gaits are swum with alpha2 passive')
     ap.add_argument('--stiffness', type=float, default=0.01, help='passive joint stiffness k (> 0; default 0.01)')
     ap.add_argument('--cycles', type=int, default=5, help='whole gait cycles to simulate (default 5)')
     ap.add_argument('--output', default=None,

@@ -78,8 +78,8 @@ class ParamSpec:
 
     def allowed(self) -> str:
         """Human text of the allowed values, used in descriptors and refusal reasons."""
-        if self.kind == 'string' and self.choices:
-            return 'one of ' + ', '.join(self.choices)
+        if self.kind == 'string':
+            return ('one of ' + ', '.join(self.choices)) if self.choices else 'a string'
         if self.kind == 'bool':
             return 'true or false'
         parts = []
