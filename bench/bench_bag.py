@@ -42,7 +42,8 @@ def ros_env(domain: int) -> dict:
     return env
 
 
-def run_case(rate: float, count: int, domain: int, workdir: Path, compression: str) -> dict:
+def run_case(rate: float, count: int, domain: int, workdir: Path, compression: str,
+             queue_depth: int | None) -> dict:
     """One recorder + one loadgen; returns the figures."""
     from passive_swimmer_ros.bag.loadgen import stamp_index
     from passive_swimmer_ros.bag.reader import BagReader
@@ -51,7 +52,8 @@ def run_case(rate: float, count: int, domain: int, workdir: Path, compression: s
     bag_dir = workdir / f'bench_{int(rate)}_{domain}'
     recorder = subprocess.Popen(
         [sys.executable, '-m', 'passive_swimmer_ros.nodes.bag_recorder', '-o', str(bag_dir),
-         '--compression', compression, '--queue-depth', os.environ.get('BENCH_QUEUE_DEPTH', '1000'), 'joint_states'],
+         '--compression', compression, 'joint_states']
+        + (['--queue-depth', str(queue_depth)] if queue_depth else []),
         env=env, cwd=str(ROOT), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         loadgen = subprocess.run(
@@ -91,6 +93,8 @@ def main() -> int:
     parser.add_argument('--rates', default='20000,30000,40000')
     parser.add_argument('--count', type=int, default=100_000)
     parser.add_argument('--compression', choices=('none', 'zstd'), default='none')
+    parser.add_argument('--queue-depth', type=int, default=None,
+                        help="recorder's subscription depth (default: the recorder's default)")
     parser.add_argument('--domain', type=int, default=190)
     args = parser.parse_args()
     rates = [float(r) for r in args.rates.split(',') if r.strip()]
@@ -103,7 +107,7 @@ def main() -> int:
     try:
         cases = [('ceiling (flood)', 0.0)] + [(f'{r / 1000:g}k msg/s', r) for r in rates]
         for i, (label, rate) in enumerate(cases):
-            r = run_case(rate, args.count, args.domain + i, workdir, args.compression)
+            r = run_case(rate, args.count, args.domain + i, workdir, args.compression, args.queue_depth)
             print(f'{label:>16} {r["published"]:>9} {r["publish_rate"]:>10.0f} {r["recorded"]:>9} '
                   f'{r["lost"]:>5} {r["duplicates"]:>4} {r["record_rate"]:>10.0f} {r["mb"]:>7.2f} '
                   f'{r["mb_per_s"]:>6.2f}', flush=True)

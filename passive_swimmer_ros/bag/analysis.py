@@ -106,13 +106,33 @@ class SwimAnalysis:
                 for k in ('speed', 'energy', 'average_power', 'efficiency')}
 
     @property
+    def predictions(self) -> dict[str, float]:
+        """The summary's figures in the frame measured here (the middle link).
+
+        The optimizer reports speed and efficiency in its own frame (``frame``); its
+        ``displacement_middle`` gives them in the middle-link frame, which the recorded pose
+        is: g = displacement_middle, speed = |(g_x, g_y)| / T, efficiency = |g_x| / E.
+        Energy and average power do not depend on the frame.
+        """
+        out = {k: float(v) for k, v in self.summary.items()
+               if k in COMPARED_KEYS and isinstance(v, (int, float)) and not isinstance(v, bool)}
+        g = self.summary.get('displacement_middle')
+        period, energy = self.summary.get('period'), self.summary.get('energy')
+        if isinstance(g, np.ndarray) and g.shape == (3,) and isinstance(period, (int, float)) and period > 0:
+            out['speed'] = float(math.hypot(g[0], g[1]) / period)
+            if isinstance(energy, (int, float)) and energy > 0:
+                out['efficiency'] = float(abs(g[0]) / energy)
+        return out
+
+    @property
     def comparison(self) -> dict[str, dict[str, float]]:
-        """measured mean vs the summary's prediction, with the relative difference."""
+        """measured mean vs the summary's prediction (middle-link frame), relative difference."""
         out = {}
         mean = self.mean
+        predictions = self.predictions
         for key in COMPARED_KEYS:
-            predicted = self.summary.get(key)
-            if isinstance(predicted, (int, float)) and key in mean:
+            predicted = predictions.get(key)
+            if predicted is not None and key in mean:
                 measured = mean[key]
                 rel = (measured - predicted) / abs(predicted) if predicted else float('nan')
                 out[key] = {'measured': measured, 'predicted': float(predicted), 'relative_error': rel}
@@ -384,6 +404,11 @@ def analyze_bag(path: str | Path, *, joint_states: str | None = None, pose: str 
         origin = phase_origin_from_crossing(t_win, a1_win)
         phase_source = 'upward crossing of alpha1 through its mean'
     first = origin + math.ceil((start - origin) / period - 1e-9) * period
+    # a cycle starting within half a sample before the first sample (a simulation that starts
+    # at phase 0) is complete: the pose there is the first sample's
+    half_sample = 0.5 * float(np.median(np.diff(t_win)))
+    if first - period >= start - half_sample:
+        first -= period
     starts = []
     t0 = first
     while t0 + period <= end + 1e-9 * period:
@@ -410,6 +435,7 @@ def analyze_bag(path: str | Path, *, joint_states: str | None = None, pose: str 
 # ---------------------------------------------------------------------------------- output
 def format_report(result: SwimAnalysis) -> str:
     """Human-readable report."""
+    t_ref = float(result.series.t[0]) if result.series is not None else 0.0
     lines = [f'bag: {result.bag}',
              f'topics: joint_states {result.topics["joint_states"]}, pose {result.topics["pose"]}, '
              f'summary {result.topics["summary"] or "(none)"}',
@@ -420,7 +446,7 @@ def format_report(result: SwimAnalysis) -> str:
              f'{"speed [L/s]":>12} {"energy":>11} {"power":>11} {"efficiency":>11}']
     for c in result.cycles:
         gx, gy, gt = c.displacement
-        lines.append(f'{c.index:>5} {c.t_start:>10.4f} {gx:>11.4e} {gy:>11.4e} {gt:>11.4e} '
+        lines.append(f'{c.index:>5} {c.t_start - t_ref:>10.4f} {gx:>11.4e} {gy:>11.4e} {gt:>11.4e} '
                      f'{c.speed:>12.5e} {c.energy:>11.5e} {c.average_power:>11.5e} {c.efficiency:>11.5e}')
     mean, spread = result.mean, result.spread
     lines.append(f'{"mean":>5} {"":>10} {mean["displacement"][0]:>11.4e} {mean["displacement"][1]:>11.4e} '
@@ -429,11 +455,14 @@ def format_report(result: SwimAnalysis) -> str:
     if spread:
         lines.append(f'{"std":>5} {"":>10} {"":>11} {"":>11} {"":>11} {spread["speed"]:>12.2e} '
                      f'{spread["energy"]:>11.2e} {spread["average_power"]:>11.2e} {spread["efficiency"]:>11.2e}')
-    lines.append('units: L = body length, energy c L^3/s, power c L^3/s^2, efficiency L per c L^3/s')
+    lines.append('units: L = body length, energy c L^3/s, power c L^3/s^2, efficiency L per c L^3/s; '
+                 + ('t0 after the first joint state' if t_ref else 't0 = header stamp'))
     comparison = result.comparison
     if comparison:
         frame = result.summary.get('frame', '?')
-        lines += ['', f"compared with the optimizer's summary (its frame: {frame}; measured: middle link):",
+        how = ('speed and efficiency from its displacement_middle' if 'displacement_middle' in result.summary
+               else f'its frame: {frame}')
+        lines += ['', f"compared with the optimizer's summary (middle-link frame; {how}):",
                   f'{"figure":>14} {"measured":>13} {"predicted":>13} {"rel. diff":>10}']
         for key, row in comparison.items():
             lines.append(f'{key:>14} {row["measured"]:>13.6e} {row["predicted"]:>13.6e} '

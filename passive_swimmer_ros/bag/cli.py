@@ -136,7 +136,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     try:
         result = analyze_bag(args.bag, joint_states=args.joint_states, pose=args.pose,
                              summary=args.summary, skip_cycles=args.skip_cycles,
-                             keep_series=bool(args.png))
+                             keep_series=True)
         png = plot(result, args.png) if args.png else None
     except BagError as exc:
         return _fail(str(exc))

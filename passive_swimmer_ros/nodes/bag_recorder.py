@@ -77,8 +77,9 @@ PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec('flush_interval', 1.0, 'Seconds between writes of the open chunk to disk: at most '
               'this much recording is lost if the recorder is killed (SIGKILL).', 'double',
               lo=0.01, hi=3600.0, read_only=True),
-    ParamSpec('queue_depth', 1000, 'KEEP_LAST depth of every recording subscription.', 'int',
-              lo=1, hi=1_000_000, read_only=True),
+    ParamSpec('queue_depth', 10000, 'KEEP_LAST depth of every recording subscription: messages '
+              'DDS holds for the recorder while it is busy (memory is used only when they pile up).',
+              'int', lo=1, hi=1_000_000, read_only=True),
     ParamSpec('discovery_interval', 0.1, 'Seconds between checks for new topics and publishers.',
               'double', lo=0.01, hi=60.0, read_only=True),
 )
