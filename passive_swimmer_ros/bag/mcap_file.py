@@ -1,9 +1,9 @@
 """A lean, crash-tolerant MCAP file writer and a record scanner for truncated files.
 
 Why not ``mcap.writer.Writer`` for the messages: its ``add_message`` builds a ``Message``
-dataclass and a per-record ``RecordBuilder`` round trip, measured at 10.9 us per message here;
+dataclass and a per-record ``RecordBuilder`` round trip, measured at 7.5 us per message here;
 this writer appends one ``struct``-packed header and the payload to the current chunk's
-``bytearray`` (about 1.5 us), which is what lets one Python process record tens of thousands
+``bytearray`` (1.1-1.6 us, same machine and run), which is what lets one Python process record tens of thousands
 of messages per second.  Everything that is not per message (header, schemas, channels,
 metadata, chunk, indexes, statistics, summary, footer) is encoded with the ``mcap`` package's
 own record classes, and every file is checked with ``mcap``'s and ``rosbags``' readers in the
