@@ -93,6 +93,13 @@ def test_drive_blend_is_continuous_and_smooth():
         assert abs(a1 - a0) < 1e-6 and abs(d1 - d0) < 1e-5
     assert np.allclose(new(np.array([2.7]))[0], old(np.array([2.7]))[0])
     assert np.allclose(new(np.array([5.0]))[0], gB(np.array([5.0 - 2.7]))[0])
+    # joining at the best-matching phase: the blend has little to do
+    j = S.Drive.joining(gB, 2.7, old, 1.0)
+    a_old = old(np.array([2.7]))[0][0]
+    assert abs(gB(np.array([2.7 - j.t_start]))[0][0] - a_old) < 0.1   # (position and rate matched)
+    assert j.first_boundary(2.7) >= 2.7 and (j.first_boundary(2.7) - j.t_start) % 3.0 == pytest.approx(0, abs=1e-9)
+    tt = np.linspace(2.0, 5.0, 3001)
+    assert np.max(np.abs(np.diff(j(tt)[0]))) < 0.01
 
 
 # ------------------------------------------------------------------ integrator (no ROS)
@@ -284,8 +291,9 @@ def test_bad_gaits_are_rejected_and_the_previous_gait_keeps_running():
             back.points[5].time_from_start = back.points[3].time_from_start
             for bad in (empty, wrong, ramp, back):
                 pub.publish(bad)
-                cl.spin_for(0.3)
-            cl.spin_for(0.5)
+                cl.spin_until(lambda n=proc.output().count('gait rejected'): proc.output().count('gait rejected') > n,
+                              15, 'the rejection', proc)
+            cl.spin_for(0.3)
             st = latest(status)
             assert st['state'] == 'running' and float(st['gait_period']) == PERIOD
             log = proc.output()
@@ -327,7 +335,8 @@ def test_bad_gaits_are_rejected_and_the_previous_gait_keeps_running():
     t = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in js])
     assert np.all(np.diff(t) > 0)
     q = q[:n_switch]
-    assert np.max(np.abs(np.diff(q))) < 0.05, 'alpha1 continuous across the gait change'
+    assert np.max(np.abs(np.diff(q))) < 0.035, 'alpha1 continuous across the gait change'
+    assert 'at phase' in proc.output()
     assert n_switch > n_before
 
 
@@ -362,6 +371,8 @@ def test_real_time_rate_and_external_clock():
                 clk.publish(Clock(clock=_time(100.0 + 0.05 * k)))
                 cl.spin_for(0.1)
             wall, n = time.monotonic() - t0, len(js) - n0
+            fstamp = lambda: fjs[-1].header.stamp.sec + 1e-9 * fjs[-1].header.stamp.nanosec  # noqa: E731
+            cl.spin_until(lambda: fjs and fstamp() >= 100.5 - 1e-6, 15, 'follower at /clock 100.5', ext)
             cl.spin_for(0.3)
     finally:
         rcs = [p.stop() for p in (proc, ext)]
@@ -377,7 +388,7 @@ def test_real_time_rate_and_external_clock():
     assert abs(st[-1] - time.time()) < 5.0        # real-time stamps are wall-clock ROS time
     ft = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in fjs])
     assert fjs, ext.output()
-    assert ft[0] >= 100.0 - 1e-9 and ft[-1] <= 100.5 + 1e-6 and ft[-1] >= 100.4
+    assert ft[0] >= 100.0 - 1e-9 and abs(ft[-1] - 100.5) < 1e-6
     assert np.allclose(np.diff(ft), 0.01, atol=1e-6)
 
 

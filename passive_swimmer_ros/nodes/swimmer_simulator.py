@@ -163,18 +163,37 @@ def _smoothstep(u):
 
 
 class Drive:
-    """alpha1(t) in simulation time: a gait started at t_start, optionally blended from an older
-    drive over [t_start, t_start + transition]."""
+    """alpha1(t) in simulation time: ``gait`` with its phase 0 at ``t_start``, optionally blended
+    from an older drive over [blend_start, blend_start + transition] (blend_start >= t_start
+    when the new gait joins at a later phase)."""
 
-    def __init__(self, gait: Gait, t_start: float, previous: 'Drive | None' = None, transition: float = 0.0):
+    def __init__(self, gait: Gait, t_start: float, previous: 'Drive | None' = None, transition: float = 0.0,
+                 blend_start: float | None = None):
         self.gait = gait
         self.t_start = float(t_start)
         self.previous = previous if (previous is not None and transition > 0) else None
         self.transition = float(transition) if self.previous is not None else 0.0
+        self.blend_start = self.t_start if blend_start is None else float(blend_start)
+
+    @classmethod
+    def joining(cls, gait: Gait, t: float, previous: 'Drive', transition: float) -> 'Drive':
+        """The new gait joins the running drive at time t at the phase whose alpha1 and rate are
+        closest to the running drive's, then takes over over ``transition`` (C2 blend)."""
+        a0, da0 = (float(v[0]) for v in previous(np.array([t])))
+        tau = np.arange(1024) / 1024
+        a, da = gait(tau * gait.period)
+        w = transition / 4 if transition > 0 else 0.0
+        k = int(np.argmin((a - a0) ** 2 + (w * (da - da0)) ** 2))
+        return cls(gait, t - tau[k] * gait.period, previous=previous, transition=transition, blend_start=t)
 
     @property
     def blend_end(self) -> float:
-        return self.t_start + self.transition
+        return self.blend_start + self.transition
+
+    def first_boundary(self, t: float) -> float:
+        """The first phase-0 instant of the gait at or after t."""
+        T = self.gait.period
+        return self.t_start + math.ceil((t - self.t_start) / T - 1e-9) * T
 
     def breakpoints(self):
         return [self.blend_end] if self.previous is not None else []
@@ -184,7 +203,7 @@ class Drive:
         a, da = self.gait(t - self.t_start)
         if self.previous is None:
             return a, da
-        u = (t - self.t_start) / self.transition
+        u = (t - self.blend_start) / self.transition
         if np.all(u >= 1.0):
             return a, da
         a0, da0 = self.previous(t)
@@ -1020,7 +1039,7 @@ class SwimmerSimulatorNode(Node):
             if self.state == 'finished' or self.drive is None:
                 self.drive = Drive(gait, t0)
             else:
-                self.drive = Drive(gait, t0, previous=self.drive.simplify(t0), transition=p['transition_time'])
+                self.drive = Drive.joining(gait, t0, self.drive.simplify(t0), p['transition_time'])
             self.grid_t0, self.k_next = t0 + 1.0 / p['rate'], 0
             self.wall_start, self.sim_start = time.monotonic(), t0
         self.sim.start(self.drive, t0)
@@ -1030,11 +1049,14 @@ class SwimmerSimulatorNode(Node):
             self.anchor = (t0, time.monotonic() - (self.get_clock().now().nanoseconds - clock_now) * 1e-9)
         elif resumed:   # after a pause the stamps lag the wall clock; pace from now
             self.anchor = None
-        self._begin_cycles(t0)
+        t_cycles = self.drive.first_boundary(t0)
+        self._begin_cycles(t_cycles)
         self.state = 'running'
         self.last_reason = ''
+        phase = ((t0 - self.drive.t_start) / gait.period) % 1.0
         self.get_logger().info(f'gait accepted: period {gait.period:.6g} s, {gait.times.size} samples '
-                               f'({gait.kind}), starting at t = {t0:.6g} s')
+                               f'({gait.kind}), joining at t = {t0:.6g} s at phase {phase:.3f}; whole cycles '
+                               f'from t = {t_cycles:.6g} s')
         self._publish_status()
 
     def _reset(self):
