@@ -1117,7 +1117,13 @@ class SwimmerSimulatorNode(Node):
         if getattr(self, '_frame_key', None) != key:
             from passive_swimmer_ros.physics import make_frame
             self._frame_obj, self._frame_key = make_frame(*key), key
-        beta, _ = self._frame_obj.offset(np.asarray(r, float))
+        try:
+            beta, _ = self._frame_obj.offset(np.asarray(r, float))
+        except ValueError as exc:      # e.g. min-perturbation frame outside its grid
+            if not getattr(self, '_frame_warned', False):
+                self.get_logger().warning(f"frame {key[1]}: {exc}; per-cycle figures use the middle-link frame")
+                self._frame_warned = True
+            beta = np.zeros(np.shape(pose))
         return se2_compose(pose, beta)
 
     def _boundary(self, t):
