@@ -55,7 +55,8 @@ def repair_hint(path: Path) -> str:
     return f'run `passive-swimmer bag repair {bag_dir}`'
 
 
-def _channel_topic(channel, schema) -> TopicInfo:
+def topic_from_channel(channel, schema) -> TopicInfo:
+    """A recorded topic from an MCAP channel (its schema name, QoS and type hash metadata)."""
     metadata = channel.metadata or {}
     try:
         profiles = parse_profiles(metadata.get('offered_qos_profiles', ''))
@@ -115,7 +116,7 @@ class BagReader:
         self._readers.append(reader)
         stats = summary.statistics
         for channel_id, channel in summary.channels.items():
-            topic = _channel_topic(channel, summary.schemas.get(channel.schema_id))
+            topic = topic_from_channel(channel, summary.schemas.get(channel.schema_id))
             self._topics.setdefault(topic.name, topic)
             self._counts[topic.name] = self._counts.get(topic.name, 0) + \
                 stats.channel_message_counts.get(channel_id, 0)

@@ -27,9 +27,9 @@ from mcap.records import Channel, Header, Message, Metadata, Schema
 
 from .errors import BagError
 from .mcap_file import McapFileWriter, RecordScanner
-from .metadata import (MCAP_METADATA_KEY, MCAP_METADATA_NAME, METADATA_FILENAME, ROS_DISTRO,
+from .metadata import (MCAP_METADATA_KEY, MCAP_METADATA_NAME, ROS_DISTRO,
                        BagMetadata, FileInfo, TopicInfo, read_metadata, write_metadata)
-from .reader import _channel_topic
+from .reader import topic_from_channel
 from .writer import library_identifier
 
 
@@ -159,7 +159,7 @@ def _rebuild(path: Path, tmp: Path, bag_so_far: BagMetadata) -> tuple[_FileConte
         total = sum(counts.values())
         info = FileInfo(path=path.name, starting_time=start or 0, duration=(end - start) if total else 0,
                         message_count=total)
-        topics = [(_channel_topic(c, schemas.get(c.schema_id)), counts.get(cid, 0))
+        topics = [(topic_from_channel(c, schemas.get(c.schema_id)), counts.get(cid, 0))
                   for cid, c in channels.items()]
         rosbag2 = _last_rosbag2_record(rosbag2_records)
         snapshot = _merge(bag_so_far, info, topics, rosbag2)
@@ -242,4 +242,4 @@ def repair_bag(bag_dir: str | os.PathLike, keep_original: bool = False) -> Repai
     return report
 
 
-__all__ = ['repair_bag', 'RepairReport', 'FileRepair', 'bag_files', 'METADATA_FILENAME']
+__all__ = ['repair_bag', 'RepairReport', 'FileRepair', 'bag_files']
