@@ -276,6 +276,12 @@ class _Chunk:
         self.t0, self.H, self.t_end = t0, H, t0 + H
         self.Y, self.cheb, self.sol = Y, cheb, sol
 
+    def end_state(self):
+        """State (5,) at t_end (the last Lobatto node when the chunk is whole)."""
+        if self.Y is not None and abs(self.t_end - (self.t0 + self.H)) <= 1e-12 * max(1.0, abs(self.t_end)):
+            return self.Y[-1, :5].copy()
+        return self.eval(self.t_end)[0, :5]
+
     def eval(self, t):
         t = np.asarray(t, float)
         if self.sol is not None:
@@ -439,7 +445,7 @@ class SwimmerSim:
         self.stats['chunks'] += 1
         self.chunks.append(chunk)
         self.t_solved = chunk.t_end
-        self._y_end = chunk.eval(chunk.t_end)[0, :5]
+        self._y_end = chunk.end_state()
         grow = 1.3 if err < 1e-12 else min(1.3, max(0.5, (0.05 / err) ** (1.0 / 16)))
         if not clipped:     # (a chunk clipped at a breakpoint says nothing about the step size)
             self._H = min(chunk.H * grow, 2.0 * self.drive.gait.period)
@@ -504,7 +510,7 @@ class SwimmerSim:
             self._y_end = np.r_[Y[-1, 0], rp['G'], rp['E']]
         else:
             self.t_solved = chunk.t_end
-            self._y_end = chunk.eval(chunk.t_end)[0, :5]
+            self._y_end = chunk.end_state()
 
     def _guess(self, t, y0):
         """Initial alpha2 at the nodes: the previous cycle shifted to y0 (exact on a limit cycle)."""
@@ -595,11 +601,15 @@ def se2_between(g0, g1):
 
 
 def se2_compose(a, b):
+    """a b for (..., 3) poses (x, y, theta)."""
     a = np.asarray(a, float)
     b = np.asarray(b, float)
     c, s = np.cos(a[..., 2]), np.sin(a[..., 2])
-    return np.stack([a[..., 0] + c * b[..., 0] - s * b[..., 1], a[..., 1] + s * b[..., 0] + c * b[..., 1],
-                     a[..., 2] + b[..., 2]], axis=-1)
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 0] + c * b[..., 0] - s * b[..., 1]
+    out[..., 1] = a[..., 1] + s * b[..., 0] + c * b[..., 1]
+    out[..., 2] = a[..., 2] + b[..., 2]
+    return out
 
 
 # ============================================================================================
