@@ -95,14 +95,20 @@ def bench_flat_out(msg, period, cycles, extra=(), subscribe=True):
                 raise RuntimeError(f'simulator failed: {st}')
             # steady state (after the transient): the node's rate between two late status messages
             vals = sorted(({kv.key: kv.value for kv in s.values} for s in status), key=lambda v: int(v['sequence']))
-            recent = [v for v in vals if 'recent_real_time_factor' in v and v['state'] == 'running'
-                      and float(v['sim_time']) > 0.3 * cycles * period]
+            recent = [v for v in vals if 'wall_time' in v and v['state'] == 'running'
+                      and float(v['sim_time']) > 0.15 * cycles * period]
     finally:
         proc.stop()
     sim_s = cycles * period
     rtf_node = float(st['achieved_real_time_factor'])
+    steady = float('nan')
+    if recent:      # from the first status after the transient to the final one (node's own clocks)
+        a = recent[0]
+        dw = float(st['wall_time']) - float(a['wall_time'])
+        if dw > 0:
+            steady = (float(st['sim_time']) - float(a['sim_time'])) / dw
     res = {'sim_seconds': sim_s, 'rtf_node': rtf_node, 'published': int(st['messages_published']),
-           'rtf_recent': max([float(v['recent_real_time_factor']) for v in recent] or [float('nan')])}
+           'rtf_recent': steady}
     if subscribe and len(stamps) > 1:
         sec = np.array([np.frombuffer(b, '<i4', 1, 0)[0] + np.frombuffer(b, '<u4', 1, 4)[0] * 1e-9 for b in stamps])
         expected = int(round(sim_s * 100)) + 1
@@ -177,7 +183,7 @@ def main():
           f"{integ['collocation, no replay']:.0f} without replay; "
           f"DOP853 (scipy solve_ivp, rtol 1e-9, same right-hand side) {integ['dop853']:.1f}")
 
-    cycles = int(np.ceil(300.0 / period))
+    cycles = int(np.ceil(600.0 / period))
     for label, extra, sub in (
             ('joint_states, pose, odom at 100 Hz, markers 10 Hz, no subscriber', (), False),
             ('joint_states at 100 Hz, pose/odom/markers 10 Hz (pose_rate:=10), no subscriber',

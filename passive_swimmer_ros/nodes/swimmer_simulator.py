@@ -1216,6 +1216,7 @@ class SwimmerSimulatorNode(Node):
             if self.wall_start is not None:
                 now = time.monotonic()
                 wall = now - self.wall_start
+                vals.append(_kv('wall_time', float(wall)))
                 if wall > 0:
                     vals.append(_kv('achieved_real_time_factor', float((self._t_now() - self.sim_start) / wall)))
                 prev = getattr(self, '_rtf_mark', None)
