@@ -242,7 +242,7 @@ def test_unknown_types_error_at_start_and_warn_when_late(tmp_path, procs):
     status = NodeProcess([sys.executable, '-c', STATUS_PUBLISHER, '40'], d, name='status_publisher')
     procs.append(status)
     wait_for_output(status, 'READY')
-    early = start(RECORDER, d, '-o', tmp_path / 'early', '/status', env_extra=hide)
+    early = start(RECORDER, d, '-o', tmp_path / 'early', '--startup-wait', 20, '/status', env_extra=hide)
     procs.append(early)
     rc = wait_exit(early, 60)
     out = early.output()

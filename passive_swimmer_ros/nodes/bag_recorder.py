@@ -14,6 +14,8 @@ Parameters (read-only: fixed for the whole recording):
   flush_interval     seconds between chunk flushes to disk (what a SIGKILL can lose at most)
   queue_depth        KEEP_LAST depth of each subscription
   discovery_interval seconds between checks for new topics and publishers
+  startup_wait       seconds to wait at start for discovery of the requested topics (an
+                     unknown type found by then is an error, later a warning)
 
 Service ``~/stop`` (std_srvs/srv/Trigger): drain, finalise the bag and metadata.yaml, answer with
 the bag path and message count, then exit.  SIGINT / SIGTERM do the same without the answer.
@@ -60,7 +62,6 @@ SERVICE_PERIOD = 0.02                 # s between executor turns (services, para
 BATCH_TARGET = 100                    # a drain taking fewer messages is followed by ...
 BATCH_PAUSE = 0.001                   # ... this pause (s); queue_depth must cover it
 MAX_TAKE_PER_TOPIC = 5000             # per drain pass, so one busy topic cannot starve the others
-STARTUP_DISCOVERY = 0.5              # s to let discovery find the requested topics at start
 STOP_QUIET = 0.05                     # s without messages that ends the final drain ...
 STOP_MAX_DRAIN = 0.5                  # ... or at most this long after a stop was asked for
 
@@ -82,6 +83,9 @@ PARAMS: tuple[ParamSpec, ...] = (
               'int', lo=1, hi=1_000_000, read_only=True),
     ParamSpec('discovery_interval', 0.1, 'Seconds between checks for new topics and publishers.',
               'double', lo=0.01, hi=60.0, read_only=True),
+    ParamSpec('startup_wait', 0.5, 'At start, seconds to wait for discovery to show the requested '
+              'topics: one found by then with a type that is not installed is an error (exit code '
+              '2, no bag); found later, a warning.', 'double', lo=0.0, hi=60.0, read_only=True),
 )
 
 
@@ -169,11 +173,11 @@ class BagRecorder(Node):
     def _check_initial_topics(self) -> list[tuple[str, str]]:
         """Requested topics already in the graph: their type must be known (else StartupError).
 
-        Discovery of the existing graph takes a moment: wait up to STARTUP_DISCOVERY seconds
+        Discovery of the existing graph takes a moment: wait up to ``startup_wait`` seconds
         for the requested topics to show up before deciding which ones exist now.
         """
         found = []
-        deadline = time.monotonic() + STARTUP_DISCOVERY
+        deadline = time.monotonic() + self._params.values['startup_wait']
         while True:
             graph = dict(self.get_topic_names_and_types())
             if not self._requested or self._requested <= set(graph) or time.monotonic() >= deadline:
@@ -373,6 +377,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--flush-interval', type=float, metavar='SECONDS')
     parser.add_argument('--queue-depth', type=int, metavar='N')
     parser.add_argument('--discovery-interval', type=float, metavar='SECONDS')
+    parser.add_argument('--startup-wait', type=float, metavar='SECONDS')
     return parser
 
 
@@ -382,7 +387,7 @@ def overrides_from_cli(args: argparse.Namespace) -> list[Parameter]:
     if args.topics:
         out.append(Parameter('topics', Parameter.Type.STRING_ARRAY, list(args.topics)))
     for name in ('output', 'compression', 'max_bag_size', 'max_bag_duration', 'flush_interval',
-                 'queue_depth', 'discovery_interval'):
+                 'queue_depth', 'discovery_interval', 'startup_wait'):
         value = getattr(args, name)
         if value is not None:
             out.append(Parameter(name, value=value))
