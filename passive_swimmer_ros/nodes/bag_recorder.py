@@ -428,6 +428,9 @@ def main(args: list[str] | None = None) -> int:
     except (StartupError, BagError, ValueError) as exc:
         print(f'{NODE_NAME}: error: {exc}', file=sys.stderr)
         rc = 2
+    except OSError as exc:       # disk full, file system gone, ...
+        print(f'{NODE_NAME}: error: writing the bag failed: {exc}', file=sys.stderr)
+        rc = 1
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
