@@ -8,7 +8,6 @@ zstd chunk compression, size and duration splits, and refusals of bad input.
 """
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +20,8 @@ from rosbags.typesys import Stores, get_typestore, get_types_from_msg
 
 from passive_swimmer_ros.bag import BagError, BagReader, BagWriter, QosProfile, TopicInfo
 from passive_swimmer_ros.bag.qos import parse_profiles, profiles_to_yaml
-from passive_swimmer_ros.bag.schema import SEPARATOR, message_definition, normalize_type_name
+from passive_swimmer_ros.bag.schema import (SEPARATOR, message_definition, normalize_type_name,
+                                           package_share_directory)
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
 T0 = 1_700_000_000_000_000_000
@@ -91,10 +91,8 @@ def read_all_rosbags(path: Path) -> dict[str, list[bytes]]:
 def test_schema_is_built_like_rosbag2():
     d = message_definition('geometry_msgs/PoseStamped')
     assert d.type_name == 'geometry_msgs/msg/PoseStamped' and d.encoding == 'ros2msg'
-    root_text = (Path(os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep)[0] or '.')
-                 / 'share/geometry_msgs/msg/PoseStamped.msg')
-    if root_text.is_file():
-        assert d.text.startswith(root_text.read_text())
+    root_text = package_share_directory('geometry_msgs') / 'msg' / 'PoseStamped.msg'
+    assert d.text.startswith(root_text.read_text() + '\n' + SEPARATOR + 'MSG: geometry_msgs/Pose\n')
     # dependencies in sorted order, depth first, each once, after 80 '=' and 'MSG: pkg/Type'
     headers = [block.split('\n', 1)[0] for block in d.text.split(SEPARATOR)[1:]]
     assert headers == ['MSG: geometry_msgs/Pose', 'MSG: geometry_msgs/Point', 'MSG: geometry_msgs/Quaternion',
