@@ -290,9 +290,9 @@ def test_bad_gaits_are_rejected_and_the_previous_gait_keeps_running():
             back = trajectory()
             back.points[5].time_from_start = back.points[3].time_from_start
             for bad in (empty, wrong, ramp, back):
+                n = proc.output().count('gait rejected')     # counted before publishing: no race
                 pub.publish(bad)
-                cl.spin_until(lambda n=proc.output().count('gait rejected'): proc.output().count('gait rejected') > n,
-                              15, 'the rejection', proc)
+                cl.spin_until(lambda n=n: proc.output().count('gait rejected') > n, 15, 'the rejection', proc)
             cl.spin_for(0.3)
             st = latest(status)
             assert st['state'] == 'running' and float(st['gait_period']) == PERIOD
