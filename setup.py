@@ -32,7 +32,7 @@ setup(
         ('share/' + PACKAGE + '/config', glob('config/*.yaml')),
         ('lib/' + PACKAGE, sorted(os.path.join('lib_wrappers', n) for n in EXECUTABLES)),
     ],
-    install_requires=['setuptools', 'numpy', 'scipy', 'matplotlib', 'mcap', 'PyYAML'],
+    install_requires=['setuptools', 'numpy', 'scipy', 'matplotlib', 'mcap', 'rosbags', 'PyYAML'],
     zip_safe=True,
     maintainer='passive_swimmer_ros developers',
     maintainer_email='dev@passive-swimmer.invalid',
