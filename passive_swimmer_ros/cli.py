@@ -61,6 +61,15 @@ def print_table(d: dict, keys=None):
             print(f'{k:<{width}}  {_fmt(d[k])}')
 
 
+def save_png(fig, path):
+    """Lay out, write and close a matplotlib figure; returns the path."""
+    import matplotlib.pyplot as plt
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
 def add_swimmer_args(p):
     p.add_argument('--swimmer', default='purcell', help='purcell | tlink (default purcell)')
     p.add_argument('--stiffness', type=float, default=0.01, help='passive joint stiffness k (default 0.01)')
@@ -152,10 +161,7 @@ def cmd_bode(args):
         b.set_ylabel('phase [deg]')
         b.set_xlabel('drive frequency ω [rad/s]')
         a.set_title(f'{sw.kind}: passive joint H(s) = s/(C_eq s + K_eq), k = {sw.stiffness:g}', fontsize=10)
-        fig.tight_layout()
-        fig.savefig(args.png, dpi=120)
-        plt.close(fig)
-        out['png'] = args.png
+        out['png'] = save_png(fig, args.png)
     if args.json:
         print_json(out)
     else:
@@ -200,10 +206,7 @@ def cmd_ccf(args):
         ax.set_ylabel('α2 [rad] (passive)')
         ax.set_aspect('equal')
         ax.set_title(f'{sw.kind}: constraint curvature D(-A)_{args.component}, {args.frame} frame', fontsize=10)
-        fig.tight_layout()
-        fig.savefig(args.png, dpi=120)
-        plt.close(fig)
-        out['png'] = args.png
+        out['png'] = save_png(fig, args.png)
     if args.json:
         print_json(out)
     else:

@@ -92,13 +92,11 @@ def test_fully_actuated_speed_and_efficiency_shapes_coincide(purcell_fa):
     g_x / sqrt(mean r'^T M r'); optimising that directly finds the g_x/s image (and nearly
     constant-power pacing), started away from it."""
     sw = PURCELL
-    pr = FullyActuatedProblem(sw, objective='pacing', fourier_order=4, waypoints=64, frame='com-mean',
-                              direction=purcell_fa.evaluation.direction)
+    pr = FullyActuatedProblem(sw, objective='pacing', fourier_order=4, waypoints=64, frame='com-mean')
     x0 = np.zeros(18)
     x0[1], x0[11] = 0.8, 0.8              # a circle of radius 0.8
     res, _ = _run_slsqp(pr, x0, [(-2, 2)] * 18, 400, None, lambda: False, 'pacing')
-    path = FullyActuatedProblem(sw, fourier_order=4, waypoints=64, frame='com-mean',
-                                direction=purcell_fa.evaluation.direction)
+    path = FullyActuatedProblem(sw, fourier_order=4, waypoints=64, frame='com-mean')
     eta2 = purcell_fa.extra['displacement_per_path_length']
     assert path.evaluate(res.x)['f'] == pytest.approx(eta2, rel=5e-3)
     assert pr.evaluate(res.x)['f'] <= path.evaluate(res.x)['f'] + 1e-12

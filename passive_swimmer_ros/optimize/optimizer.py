@@ -299,7 +299,7 @@ def optimize_passive(swimmer, objective='speed', fourier_order=4, joint_limit=2.
 
 def optimize_fully_actuated(swimmer, fourier_order=4, joint_limit=2.0, frame=DEFAULT_FRAME, waypoints=100,
                             max_iterations=200, progress=None, should_stop=lambda: False, power=None,
-                            direction=None, zero_net_rotation=True) -> OptimizationResult:
+                            zero_net_rotation=True) -> OptimizationResult:
     """Maximise g_x / s (soap-bubble); executed at constant power `power` (default: 1e-3)."""
     t0 = time.perf_counter()
     frame = check_frame(frame)
@@ -312,12 +312,8 @@ def optimize_fully_actuated(swimmer, fourier_order=4, joint_limit=2.0, frame=DEF
         c1[1] = radius * joint_limit * 0.5 * ratio
         c2[2] = radius * joint_limit * 0.5
         seeds.append(np.concatenate([c1, c2]))
-    if direction is None:
-        probe = FullyActuatedProblem(swimmer, fourier_order=order, waypoints=waypoints, frame=frame,
-                                     joint_limit=joint_limit, zero_net_rotation=zero_net_rotation)
-        direction = 1.0 if probe.evaluate(seeds[0])['g'][0] >= 0 else -1.0
-    problem = FullyActuatedProblem(swimmer, direction=direction, fourier_order=order, waypoints=waypoints,
-                                   frame=frame, joint_limit=joint_limit, zero_net_rotation=zero_net_rotation)
+    problem = FullyActuatedProblem(swimmer, fourier_order=order, waypoints=waypoints, frame=frame,
+                                   joint_limit=joint_limit, zero_net_rotation=zero_net_rotation)
     bounds = [(-joint_limit, joint_limit)] * (2 * m)
     bounds[2] = (0.0, 0.0)   # phase gauge: s1 of alpha1 = 0 (a time shift of the loop changes nothing)
     best, best_f, iters = None, -np.inf, 0

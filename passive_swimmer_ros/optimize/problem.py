@@ -105,6 +105,16 @@ class GaitProblem:
         beta, dbeta = self.frame.offset(r[0])
         return conjugate_with_tangent(g, dg, beta, np.einsum('cm,pm->pc', dbeta, dr[:, 0, :]))
 
+    def evaluate(self, x):
+        """Objective f, gradient df, constraints and their Jacobian at x (cached for the last x)."""
+        x = np.asarray(x, float)
+        key = x.tobytes()
+        if key != self._cache_key:
+            self.evaluations += 1
+            self._cache = self._evaluate(x)
+            self._cache_key = key
+        return self._cache
+
     @staticmethod
     def _power_terms(rp, drp, dr, geo):
         """p_j = r'^T M r' and its tangent (P, n)."""
@@ -151,13 +161,7 @@ class PassiveProblem(GaitProblem):
     def unpack(self, x):
         return np.asarray(x[:-1], float), float(np.exp(x[-1]))
 
-    def evaluate(self, x):
-        """Dict with objective value f and gradient df, constraints and Jacobian, figures."""
-        x = np.asarray(x, float)
-        key = x.tobytes()
-        if key == self._cache_key:
-            return self._cache
-        self.evaluations += 1
+    def _evaluate(self, x):
         c, T = self.unpack(x)
         sw, n, P = self.swimmer, self.n, self.size
         k = sw.stiffness
@@ -170,9 +174,7 @@ class PassiveProblem(GaitProblem):
             try:
                 lc = limit_cycle(sw, a1, a1p, k * T, keep_jacobian=True)
             except LimitCycleError as exc:
-                out = {'ok': False, 'reason': str(exc)}
-                self._cache_key, self._cache = key, out
-                return out
+                return {'ok': False, 'reason': str(exc)}
         self._alpha2_guess = lc.alpha2
         geo = lc.geometry
         a2, a2p = lc.alpha2, lc.alpha2_prime
@@ -218,7 +220,6 @@ class PassiveProblem(GaitProblem):
         out = {'ok': True, 'f': f, 'df': df, 'g': g, 'dg': dg, 'E': E, 'T': T, 'c': c,
                'cons': np.concatenate(cons), 'cons_jac': np.concatenate(cons_jac),
                'alpha2': a2}
-        self._cache_key, self._cache = key, out
         return out
 
 
@@ -235,9 +236,8 @@ class FullyActuatedProblem(GaitProblem):
     to check that speed- and efficiency-optimal fully actuated gaits share the g_x/s image.
     """
 
-    def __init__(self, swimmer, direction=1.0, objective='path', **kw):
+    def __init__(self, swimmer, objective='path', **kw):
         super().__init__(swimmer, **kw)
-        self.direction = float(direction)
         if objective not in ('path', 'pacing'):
             raise ValueError(f"objective must be 'path' or 'pacing' (got {objective!r})")
         self.objective = objective
@@ -250,12 +250,7 @@ class FullyActuatedProblem(GaitProblem):
         m = 2 * self.order + 1
         return np.asarray(x[:m], float), np.asarray(x[m:], float)
 
-    def evaluate(self, x):
-        x = np.asarray(x, float)
-        key = x.tobytes()
-        if key == self._cache_key:
-            return self._cache
-        self.evaluations += 1
+    def _evaluate(self, x):
         c1, c2 = self.unpack(x)
         n, m = self.n, 2 * self.order + 1
         P = 2 * m
@@ -290,5 +285,4 @@ class FullyActuatedProblem(GaitProblem):
         cv2, cj2 = self.constraint_values(a2, dr[:, :, 1])
         out = {'ok': True, 'f': f, 'df': df, 'g': g, 'dg': dg, 's': s, 'c1': c1, 'c2': c2,
                'cons': np.concatenate([cv1, cv2]), 'cons_jac': np.concatenate([cj1, cj2])}
-        self._cache_key, self._cache = key, out
         return out
