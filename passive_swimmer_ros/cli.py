@@ -312,6 +312,9 @@ def main(argv=None) -> int:
     except UsageError as exc:
         print(str(exc), file=sys.stderr)
         return EXIT_USAGE
+    except BrokenPipeError:      # output piped into e.g. `head`: not an error
+        sys.stdout = None
+        return 0
     except (ValueError, OSError) as exc:
         print(f'passive-swimmer: error: {exc}', file=sys.stderr)
         return EXIT_USAGE

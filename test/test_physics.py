@@ -317,3 +317,19 @@ def test_gait_figures_consistent():
     assert np.ptp(ev.power) > 0   # the circle is not exactly constant-power, so check the identity loosely
     v = ev.speed
     assert v ** 2 / ev.average_power >= (ev.forward_displacement / ev.path_length) ** 2 * 0.95
+
+
+def test_limit_cycle_fallback_for_extreme_drives():
+    """Harmonic balance from the linear guess fails for a 10 rad drive; shooting takes over and
+    the orbit is the attractor of the exact ODE (long transient agrees)."""
+    from passive_swimmer_ros.physics.passive import LimitCycleError, limit_cycle_from_coefficients, shooting_orbit
+    c, T = [0, 0, 10.0], 1.0
+    with pytest.raises(LimitCycleError):
+        limit_cycle(PURCELL, *fourier.sample(c, 128), PURCELL.stiffness * T)
+    # such a drive (alpha1 = 10 sin) has harmonics far beyond 64: resolve it with 512 waypoints
+    lc = limit_cycle_from_coefficients(PURCELL, c, T, 512)
+    # independent check: the fixed point of the DOP853 period map (shooting)
+    np.testing.assert_allclose(shooting_orbit(PURCELL, c, T, 512), lc.alpha2, atol=1e-7)
+    # very fast drive: converged at round-off although the mean mode is ill-conditioned
+    ev = evaluate_gait(PURCELL, [0, 0, 1.0], 1e-6)
+    assert ev.speed == pytest.approx(evaluate_gait(PURCELL, [0, 0, 1.0], 1e-3).speed, rel=1e-3)

@@ -13,7 +13,7 @@ import numpy as np
 
 from . import fourier
 from .frames import DEFAULT_FRAME, make_frame
-from .passive import TransferFunction, limit_cycle
+from .passive import TransferFunction, limit_cycle_from_coefficients
 from .reconstruction import conjugate, net_displacement
 
 DEFAULT_WAYPOINTS = 128
@@ -158,7 +158,7 @@ def evaluate_gait(swimmer, alpha1_coefficients, period, alpha2_coefficients=None
         a2, a2p = fourier.sample(c2, n)
         passive, model = True, 'linear'
     else:
-        lc = limit_cycle(swimmer, a1, a1p, swimmer.stiffness * T)
+        lc = limit_cycle_from_coefficients(swimmer, c1, T, n)
         a2, a2p = lc.alpha2, lc.alpha2_prime
         order = max(fourier.order_of(c1), 1)
         c2 = fourier.fit(a2, order)

@@ -119,6 +119,9 @@ def limit_cycle(swimmer, alpha1, alpha1_prime, kappa, alpha2_guess=None, tol=1e-
         a2p = a2 @ D.T
         R = M22 * a2p + kappa[..., None] * a2 + M21 * alpha1_prime
         res = float(np.max(np.abs(R))) if R.size else 0.0
+        scale = float(np.max(np.abs(M21 * alpha1_prime))) if R.size else 0.0
+        if it > 1 and res <= 1e-13 * max(scale, 1e-300):
+            break      # residual at round-off: converged even if an ill-conditioned step is not tiny
         J = M22[..., :, None] * D + (dM22 * a2p + kappa[..., None] + dM21 * alpha1_prime)[..., :, None] * eye
         step = np.linalg.solve(J, -R[..., None])[..., 0]
         a2 = a2 + step
@@ -143,9 +146,67 @@ def limit_cycle(swimmer, alpha1, alpha1_prime, kappa, alpha2_guess=None, tol=1e-
 
 
 def limit_cycle_from_coefficients(swimmer, alpha1_coefficients, period, waypoints=128) -> LimitCycle:
+    """Exact limit cycle of a Fourier drive: harmonic balance, with a shooting fallback.
+
+    If Newton's method from the linear prediction fails (very large or very fast drives), the
+    periodic orbit is found by shooting instead -- a scalar fixed point alpha2(T) = alpha2(0)
+    of the error-controlled period map (secant/bisection) -- and harmonic balance is restarted
+    from it; if that still fails the shooting orbit itself (sampled from the dense output, its
+    derivative from the exact ODE) is returned.
+    """
     c = fourier.validate_coefficients(alpha1_coefficients, 'alpha1')
     a1, a1p = fourier.sample(c, waypoints)
-    return limit_cycle(swimmer, a1, a1p, swimmer.stiffness * float(period))
+    kappa = swimmer.stiffness * float(period)
+    try:
+        return limit_cycle(swimmer, a1, a1p, kappa)
+    except LimitCycleError:
+        pass
+    a2 = shooting_orbit(swimmer, c, float(period), waypoints)
+    try:
+        return limit_cycle(swimmer, a1, a1p, kappa, alpha2_guess=a2)
+    except LimitCycleError:
+        a2p = float(period) * swimmer.passive_alpha2_rate(a1, a1p / float(period), a2)
+        geo = swimmer.local(np.stack([a1, a2], axis=-1), derivatives=True)
+        R = geo.M[..., 1, 1] * a2p + kappa * a2 + geo.M[..., 1, 0] * a1p
+        return LimitCycle(alpha1=a1, alpha1_prime=a1p, alpha2=a2, alpha2_prime=a2p, kappa=np.asarray(kappa),
+                          iterations=0, residual=float(np.max(np.abs(R))), geometry=geo)
+
+
+def shooting_orbit(swimmer, alpha1_coefficients, period, waypoints, rtol=1e-11):
+    """Periodic alpha2 samples by shooting on the period map (robust scalar root finding)."""
+    from scipy.integrate import solve_ivp
+    from scipy.optimize import brentq
+    c = np.asarray(alpha1_coefficients, float)
+    T = float(period)
+
+    def rhs(t, y):
+        a1, a1p = fourier.evaluate_at(c, t / T)
+        return [float(swimmer.passive_alpha2_rate(a1, a1p / T, y[0]))]
+
+    def flow(y0, dense=False):
+        sol = solve_ivp(rhs, (0, T), [y0], method='DOP853', rtol=rtol, atol=1e-13, dense_output=dense)
+        if not sol.success:
+            raise LimitCycleError(f'passive joint limit cycle: integration failed ({sol.message})')
+        return sol
+
+    # run a few periods of the transient (the map is contracting), then bracket the fixed point
+    y = 0.0
+    for _ in range(6):
+        y = flow(y).y[0, -1]
+    gap = lambda y0: flow(y0).y[0, -1] - y0   # noqa: E731
+    lo, hi, step = y, y, max(1e-3, 1e-2 * abs(y))
+    g_lo = g_hi = gap(y)
+    for _ in range(60):
+        if g_lo * g_hi <= 0:
+            break
+        lo, hi = lo - step, hi + step
+        g_lo, g_hi = gap(lo), gap(hi)
+        step *= 2
+    else:
+        raise LimitCycleError('passive joint limit cycle: no periodic orbit found by shooting')
+    y0 = lo if g_lo == 0 else hi if g_hi == 0 else brentq(gap, lo, hi, xtol=1e-14, rtol=1e-13)
+    sol = flow(y0, dense=True)
+    return sol.sol(fourier.phases(waypoints) * T)[0]
 
 
 def simulate_transient(swimmer, alpha1_coefficients, period, cycles=10, alpha2_0=0.0, rtol=1e-10,
