@@ -221,9 +221,16 @@ def cmd_optimize(args):
     def progress(it, value, label):
         print(f'[{label}] iteration {it}: objective {value:.6g}', file=sys.stderr, flush=True)
 
+    extra = {}
+    if args.power is not None:
+        if args.objective != 'fully-actuated':
+            raise ValueError('--power applies to --objective fully-actuated (a passive gait has its own power)')
+        if not args.power > 0:
+            raise ValueError(f'--power must be > 0 (got {args.power})')
+        extra['power'] = args.power
     res = optimize_gait(sw, args.objective, fourier_order=args.fourier_order, joint_limit=args.joint_limit,
                         frame=args.frame, waypoints=args.waypoints, max_iterations=args.max_iterations,
-                        progress=None if args.quiet else progress)
+                        progress=None if args.quiet else progress, **extra)
     d = res.to_dict()
     if args.json:
         print_json(d)
@@ -233,7 +240,8 @@ def cmd_optimize(args):
             print_table(d, ['alpha1_coefficients', 'alpha2_coefficients', 'period', 'displacement', 'speed',
                             'energy', 'average_power', 'efficiency', 'path_length', 'lighthill_efficiency',
                             'max_abs_alpha', 'max_abs_torque', 'iterations', 'evaluations', 'wall_time',
-                            'displacement_per_path_length', 'speed_at_power', 'stopping_criterion'])
+                            'displacement_per_path_length', 'g_x', 's', 'power', 'speed_at_power',
+                            'stopping_criterion'])
     return 0 if res.success else EXIT_FAILURE
 
 
@@ -286,6 +294,7 @@ def build_parser():
     o.add_argument('--joint-limit', type=float, default=2.0)
     o.add_argument('--waypoints', type=int, default=100)
     o.add_argument('--max-iterations', type=int, default=200)
+    o.add_argument('--power', type=float, help='fully actuated: execute at this constant power (default 1e-3)')
     o.add_argument('--quiet', action='store_true', help='no progress on stderr')
     o.add_argument('--json', action='store_true')
     o.set_defaults(func=cmd_optimize)
