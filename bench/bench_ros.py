@@ -26,7 +26,7 @@ sys.path.insert(0, str(ROOT / 'test'))
 
 from ros_helpers import NodeProcess, RosClient, new_domain  # noqa: E402
 
-from passive_swimmer_ros.nodes import swimmer_simulator as S  # noqa: E402
+from passive_swimmer_ros.physics import simulation as S  # noqa: E402
 from passive_swimmer_ros.nodes.common import LATCHED_QOS, STREAM_QOS  # noqa: E402
 from passive_swimmer_ros.physics import make_swimmer  # noqa: E402
 

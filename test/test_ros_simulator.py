@@ -9,7 +9,7 @@ import pytest
 
 from ros_helpers import NodeProcess, RosClient, assert_clean_exit, deep_qos, new_domain
 
-from passive_swimmer_ros.nodes import swimmer_simulator as S
+from passive_swimmer_ros.physics import simulation as S
 from passive_swimmer_ros.physics import evaluate_gait, fourier, make_frame, make_swimmer, simulate_transient
 
 MODULE = 'passive_swimmer_ros.nodes.swimmer_simulator'

@@ -110,6 +110,15 @@ def se2_inverse(a):
     return np.stack([-(c * a[..., 0] + s * a[..., 1]), s * a[..., 0] - c * a[..., 1], -a[..., 2]], axis=-1)
 
 
+def se2_between(g0, g1):
+    """g0^-1 g1 for (..., 3) poses (x, y, theta)."""
+    g0 = np.asarray(g0, float)
+    g1 = np.asarray(g1, float)
+    c, s = np.cos(g0[..., 2]), np.sin(g0[..., 2])
+    dx, dy = g1[..., 0] - g0[..., 0], g1[..., 1] - g0[..., 1]
+    return np.stack([c * dx + s * dy, -s * dx + c * dy, g1[..., 2] - g0[..., 2]], axis=-1)
+
+
 def conjugate(g, beta):
     """beta^-1 g beta: the displacement g re-expressed in a body frame offset by beta."""
     return se2_compose(se2_inverse(beta), se2_compose(g, beta))
