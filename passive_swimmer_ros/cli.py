@@ -70,13 +70,13 @@ def save_png(fig, path):
     return path
 
 
-def add_swimmer_args(p):
+def add_swimmer_args(p, frame='com-mean'):
     p.add_argument('--swimmer', default='purcell', help='purcell | tlink (default purcell)')
     p.add_argument('--stiffness', type=float, default=0.01, help='passive joint stiffness k (default 0.01)')
     p.add_argument('--drag-ratio', type=float, default=2.0, help='lateral/tangential drag ratio (default 2)')
     p.add_argument('--link-lengths', default='1/3,1/3,1/3', help='three link lengths (default 1/3,1/3,1/3)')
     p.add_argument('--drag-coefficient', type=float, default=1.0, help='tangential drag per length (default 1)')
-    p.add_argument('--frame', default='com-mean', help='middle | com-mean | min-perturbation (default com-mean)')
+    p.add_argument('--frame', default=frame, help=f'middle | com-mean | min-perturbation (default {frame})')
 
 
 def _number(text):
@@ -251,7 +251,7 @@ def build_parser():
     sub = p.add_subparsers(dest='command', parser_class=_Parser)
 
     m = sub.add_parser('model', help='local connection, metric and CCF at one shape')
-    add_swimmer_args(m)
+    add_swimmer_args(m, frame='middle')   # the raw connection's frame (SPEC 1) unless asked
     m.add_argument('--shape', nargs=2, type=float, required=True, metavar=('A1', 'A2'))
     m.add_argument('--json', action='store_true')
     m.set_defaults(func=cmd_model)

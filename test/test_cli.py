@@ -26,6 +26,9 @@ def test_model_json_exact_values(capsys):
                                atol=1e-15)
     np.testing.assert_allclose(d['metric'], np.array([[16, 11], [11, 16]]) / 2187)
     assert d['ccf'][0] == pytest.approx(-5 / 243)
+    # the raw connection's frame is the default for `model`
+    rc, out2, _ = run(capsys, 'model', '--swimmer', 'purcell', '--shape', '0', '0', '--json')
+    assert json.loads(out2) == d
 
 
 def test_evaluate_passive_and_linear(capsys):
