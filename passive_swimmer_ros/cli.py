@@ -63,7 +63,10 @@ def print_table(d: dict, keys=None):
 
 def save_png(fig, path):
     """Lay out, write and close a matplotlib figure; returns the path."""
+    import os
+
     import matplotlib.pyplot as plt
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
