@@ -22,7 +22,7 @@ from scipy.optimize import minimize
 from ..physics import fourier
 from ..physics.frames import DEFAULT_FRAME, check_frame
 from ..physics.gait import GaitEvaluation, evaluate_gait
-from ..physics.passive import TransferFunction
+from ..physics.passive import LimitCycleError, TransferFunction
 from .problem import FullyActuatedProblem, PassiveProblem
 
 OBJECTIVES = ('speed', 'efficiency', 'fully-actuated')
@@ -381,8 +381,14 @@ def optimize_gait(swimmer, objective='speed', fourier_order=4, joint_limit=2.0, 
     """Entry point used by the CLI and the ROS node.  Bad parameters raise ValueError."""
     objective = str(objective).strip().lower().replace('_', '-')
     _validate(objective, fourier_order, joint_limit, waypoints, max_iterations)
-    if objective == 'fully-actuated':
-        return optimize_fully_actuated(swimmer, fourier_order, joint_limit, frame, waypoints, max_iterations,
-                                       progress, should_stop, **kw)
-    return optimize_passive(swimmer, objective, fourier_order, joint_limit, frame, waypoints, max_iterations,
-                            progress, should_stop, **kw)
+    t0 = time.perf_counter()
+    try:
+        if objective == 'fully-actuated':
+            return optimize_fully_actuated(swimmer, fourier_order, joint_limit, frame, waypoints, max_iterations,
+                                           progress, should_stop, **kw)
+        return optimize_passive(swimmer, objective, fourier_order, joint_limit, frame, waypoints, max_iterations,
+                                progress, should_stop, **kw)
+    except (LimitCycleError, np.linalg.LinAlgError, FloatingPointError) as exc:
+        # a numerical failure is an outcome, not a crash: report it with the reason
+        return OptimizationResult(False, f'optimization failed: {exc}', objective,
+                                  wall_time=time.perf_counter() - t0)
