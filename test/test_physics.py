@@ -333,3 +333,37 @@ def test_limit_cycle_fallback_for_extreme_drives():
     # very fast drive: converged at round-off although the mean mode is ill-conditioned
     ev = evaluate_gait(PURCELL, [0, 0, 1.0], 1e-6)
     assert ev.speed == pytest.approx(evaluate_gait(PURCELL, [0, 0, 1.0], 1e-3).speed, rel=1e-3)
+
+
+def test_frame_connections_match_the_motion_of_the_frames():
+    """-A_f r_dot is the body velocity of the frame g beta(r) itself (central differences of the
+    world pose of the frame along a short shape motion), for every frame and both swimmers."""
+    from passive_swimmer_ros.physics.reconstruction import se2_between, se2_compose
+    r0 = np.array([0.5, -0.7])
+    rd = np.array([0.3, 0.8])
+    h = 1e-5
+    for sw in (PURCELL, TLINK):
+        for name in ('com-mean', 'min-perturbation'):
+            f = make_frame(sw, name)
+            # middle-link pose after +-h of motion (first order in h is enough for a central difference)
+            xi_mid = sw.body_velocity(r0, rd)
+            poses = []
+            for s in (-h, h):
+                g = np.array([xi_mid[0] * s, xi_mid[1] * s, xi_mid[2] * s])
+                beta, _ = f.offset(r0 + s * rd)
+                poses.append(se2_compose(g, beta))
+            beta0, _ = f.offset(r0)
+            d = se2_between(poses[0], poses[1]) / (2 * h)
+            expected = -f.connection(r0) @ rd
+            np.testing.assert_allclose(d, expected, atol=1e-6)
+
+
+def test_min_perturbation_frame_converges_with_grid_resolution():
+    from passive_swimmer_ros.physics.frames import MinPerturbationFrame
+    r = np.array([[0.8, -0.5], [-1.5, 1.2]])
+    coarse = MinPerturbationFrame(PURCELL, points=41).offset(r)[0]
+    fine = MinPerturbationFrame(PURCELL, points=81).offset(r)[0]
+    finer = MinPerturbationFrame(PURCELL, points=161).offset(r)[0]
+    # first order in the grid spacing (measured: 2.8e-3 rad 41->81, 1.2e-3 rad 81->161)
+    assert np.abs(finer - fine).max() < 0.7 * np.abs(fine - coarse).max()
+    assert np.abs(finer - fine).max() < 2e-3

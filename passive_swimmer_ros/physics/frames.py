@@ -27,7 +27,7 @@ import numpy as np
 FRAMES = ('middle', 'com-mean', 'min-perturbation')
 DEFAULT_FRAME = 'com-mean'
 MIN_PERTURBATION_EXTENT = 2.6
-MIN_PERTURBATION_POINTS = 53
+MIN_PERTURBATION_POINTS = 101
 
 
 def adjoint_inverse(beta):
