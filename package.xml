@@ -24,6 +24,8 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <!-- also needs the PyPI packages mcap and rosbags (bag writer / analysis); `./run setup`
+       installs them with every other pinned dependency (constraints.txt) -->
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
 
