@@ -110,39 +110,39 @@ def limit_cycle(swimmer, alpha1, alpha1_prime, kappa, alpha2_guess=None, tol=1e-
     kappa = np.broadcast_to(np.asarray(kappa, float), alpha1.shape[:-1])
     D = fourier.diff_matrix(n)
     a2 = linear_response_samples(swimmer, alpha1, kappa) if alpha2_guess is None else np.array(alpha2_guess, float)
-    eye = np.eye(n)
     res = np.inf
     for it in range(1, max_iterations + 1):
-        geo = swimmer.local(np.stack([alpha1, a2], axis=-1), derivatives=True)
-        M21, M22 = geo.M[..., 1, 0], geo.M[..., 1, 1]
-        dM21, dM22 = geo.dM[..., 1, 1, 0], geo.dM[..., 1, 1, 1]   # d/d alpha2
-        a2p = a2 @ D.T
-        R = M22 * a2p + kappa[..., None] * a2 + M21 * alpha1_prime
+        geo, a2p, R, J = _balance(swimmer, alpha1, alpha1_prime, a2, kappa, D)
         res = float(np.max(np.abs(R))) if R.size else 0.0
-        scale = float(np.max(np.abs(M21 * alpha1_prime))) if R.size else 0.0
+        scale = float(np.max(np.abs(geo.M[..., 1, 0] * alpha1_prime))) if R.size else 0.0
         if it > 1 and res <= 1e-13 * max(scale, 1e-300):
             break      # residual at round-off: converged even if an ill-conditioned step is not tiny
-        J = M22[..., :, None] * D + (dM22 * a2p + kappa[..., None] + dM21 * alpha1_prime)[..., :, None] * eye
         step = np.linalg.solve(J, -R[..., None])[..., 0]
         a2 = a2 + step
         if not np.all(np.isfinite(a2)):
             raise LimitCycleError('passive joint limit cycle: Newton iteration diverged')
         if np.max(np.abs(step)) < tol * max(1.0, float(np.max(np.abs(a2)))):
+            geo, a2p, R, J = _balance(swimmer, alpha1, alpha1_prime, a2, kappa, D)   # at the final a2
             break
     else:
         raise LimitCycleError(f'passive joint limit cycle: no convergence in {max_iterations} Newton '
                               f'iterations (residual {res:.2e})')
-    geo = swimmer.local(np.stack([alpha1, a2], axis=-1), derivatives=True)
-    a2p = a2 @ D.T
-    J = None
-    if keep_jacobian:
-        M22 = geo.M[..., 1, 1]
-        dM21, dM22 = geo.dM[..., 1, 1, 0], geo.dM[..., 1, 1, 1]
-        J = M22[..., :, None] * D + (dM22 * a2p + kappa[..., None] + dM21 * alpha1_prime)[..., :, None] * eye
-    R = geo.M[..., 1, 1] * a2p + kappa[..., None] * a2 + geo.M[..., 1, 0] * alpha1_prime
     return LimitCycle(alpha1=alpha1, alpha1_prime=alpha1_prime, alpha2=a2, alpha2_prime=a2p,
                       kappa=kappa, iterations=it, residual=float(np.max(np.abs(R))),
-                      jacobian=J, geometry=geo)
+                      jacobian=J if keep_jacobian else None, geometry=geo)
+
+
+def _balance(swimmer, alpha1, alpha1_prime, a2, kappa, D):
+    """Harmonic-balance state at a2: geometry (with derivatives), a2', residual
+    R = M22 a2' + kappa a2 + M21 alpha1' and its Jacobian dR/d alpha2."""
+    geo = swimmer.local(np.stack([alpha1, a2], axis=-1), derivatives=True)
+    M21, M22 = geo.M[..., 1, 0], geo.M[..., 1, 1]
+    dM21, dM22 = geo.dM[..., 1, 1, 0], geo.dM[..., 1, 1, 1]   # d/d alpha2
+    kappa = np.asarray(kappa, float)[..., None]
+    a2p = a2 @ D.T
+    R = M22 * a2p + kappa * a2 + M21 * alpha1_prime
+    J = M22[..., :, None] * D + (dM22 * a2p + kappa + dM21 * alpha1_prime)[..., :, None] * np.eye(D.shape[0])
+    return geo, a2p, R, J
 
 
 def limit_cycle_from_coefficients(swimmer, alpha1_coefficients, period, waypoints=128) -> LimitCycle:
@@ -165,9 +165,8 @@ def limit_cycle_from_coefficients(swimmer, alpha1_coefficients, period, waypoint
     try:
         return limit_cycle(swimmer, a1, a1p, kappa, alpha2_guess=a2)
     except LimitCycleError:
-        a2p = float(period) * swimmer.passive_alpha2_rate(a1, a1p / float(period), a2)
-        geo = swimmer.local(np.stack([a1, a2], axis=-1), derivatives=True)
-        R = geo.M[..., 1, 1] * a2p + kappa * a2 + geo.M[..., 1, 0] * a1p
+        geo, _, R, _ = _balance(swimmer, a1, a1p, a2, kappa, fourier.diff_matrix(waypoints))
+        a2p = -(kappa * a2 + geo.M[..., 1, 0] * a1p) / geo.M[..., 1, 1]   # exact ODE, phase units
         return LimitCycle(alpha1=a1, alpha1_prime=a1p, alpha2=a2, alpha2_prime=a2p, kappa=np.asarray(kappa),
                           iterations=0, residual=float(np.max(np.abs(R))), geometry=geo)
 
