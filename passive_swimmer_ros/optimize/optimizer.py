@@ -97,26 +97,23 @@ def corner_period(swimmer) -> float:
 
 
 def _run_slsqp(problem, x0, bounds, max_iterations, progress, should_stop, label, it_offset=0, ftol=1e-10):
-    scale = {'f': None}
+    # objective and rotation constraint scaled to O(1) at the start point
+    o0 = problem.evaluate(x0)
+    f_scale = 1.0 / abs(o0['f']) if o0['ok'] and o0['f'] != 0 else 1.0
+    rot_scale = 1.0 / max(abs(o0['g'][0]), 1e-12) if o0['ok'] else 1.0
     history = {'it': 0}
-
-    def ensure_scale(x):
-        if scale['f'] is None:
-            o = problem.evaluate(x)
-            f0 = abs(o['f']) if o['ok'] and o['f'] != 0 else 1.0
-            scale['f'] = 1.0 / f0
 
     def fun(x):
         o = problem.evaluate(x)
         if not o['ok']:
             return 1e3
-        return -o['f'] * scale['f']
+        return -o['f'] * f_scale
 
     def jac(x):
         o = problem.evaluate(x)
         if not o['ok']:
             return np.zeros_like(x)
-        return -o['df'] * scale['f']
+        return -o['df'] * f_scale
 
     def cons(x):
         o = problem.evaluate(x)
@@ -134,9 +131,6 @@ def _run_slsqp(problem, x0, bounds, max_iterations, progress, should_stop, label
         if progress is not None and o['ok']:
             progress(it_offset + history['it'], float(o['f']), label)
 
-    o0 = problem.evaluate(x0)
-    rot_scale = 1.0 / max(abs(o0['g'][0]), 1e-12) if o0['ok'] else 1.0
-
     def rot(x):
         o = problem.evaluate(x)
         return np.array([o['g'][2] * rot_scale if o['ok'] else 1.0])
@@ -148,7 +142,6 @@ def _run_slsqp(problem, x0, bounds, max_iterations, progress, should_stop, label
     constraints = [{'type': 'ineq', 'fun': cons, 'jac': cons_jac}]
     if problem.zero_net_rotation:
         constraints.append({'type': 'eq', 'fun': rot, 'jac': rot_jac})
-    ensure_scale(x0)
     res = minimize(fun, x0, jac=jac, method='SLSQP', bounds=bounds, constraints=constraints,
                    callback=callback, options={'maxiter': int(max_iterations), 'ftol': ftol})
     return res, history['it']
@@ -217,13 +210,10 @@ def optimize_passive(swimmer, objective='speed', fourier_order=4, joint_limit=2.
     Tc = corner_period(swimmer)
     seeds = seeds if seeds is not None else _passive_seeds(swimmer, order, joint_limit, objective)
     # the passive swimmer's direction of travel is fixed by its dynamics: take it from a seed
-    probe = PassiveProblem(swimmer, objective, fourier_order=order, waypoints=waypoints, frame=frame,
-                           joint_limit=joint_limit, zero_net_rotation=zero_net_rotation)
-    o = probe.evaluate(probe.pack(*seeds[0]))
-    direction = 1.0 if (not o['ok'] or o['g'][0] >= 0) else -1.0
-    problem = PassiveProblem(swimmer, objective, direction=direction, fourier_order=order,
-                             waypoints=waypoints, frame=frame, joint_limit=joint_limit,
-                             zero_net_rotation=zero_net_rotation)
+    problem = PassiveProblem(swimmer, objective, fourier_order=order, waypoints=waypoints, frame=frame,
+                             joint_limit=joint_limit, zero_net_rotation=zero_net_rotation)
+    o = problem.evaluate(problem.pack(*seeds[0]))
+    problem.configure(direction=1.0 if (not o['ok'] or o['g'][0] >= 0) else -1.0)
     m = 2 * order + 1
     lower = np.log(Tc / 50)
     best, best_f, iters, failures = None, -np.inf, 0, []
@@ -242,8 +232,7 @@ def optimize_passive(swimmer, objective='speed', fourier_order=4, joint_limit=2.
             cap, floor = EFFICIENCY_FIRST_CAP, EFFICIENCY_FIRST_FLOOR * joint_limit
             while True:
                 bounds = [(-joint_limit, joint_limit)] * m + [(lower, np.log(cap * Tc))]
-                problem.amplitude_floor = floor
-                problem._cache_key = None
+                problem.configure(amplitude_floor=floor)
                 if best is None:
                     start = seeds
                 else:   # warm start, plus a fresh full-amplitude seed at the new cap
@@ -265,8 +254,7 @@ def optimize_passive(swimmer, objective='speed', fourier_order=4, joint_limit=2.
                     break
                 cap *= 2
                 floor /= 2
-            problem.amplitude_floor = None
-            problem._cache_key = None
+            problem.configure(amplitude_floor=None)
     except OptimizationCancelled:
         return OptimizationResult(False, 'cancelled', objective, iterations=iters,
                                   evaluations=problem.evaluations, wall_time=time.perf_counter() - t0)

@@ -105,6 +105,14 @@ class GaitProblem:
         beta, dbeta = self.frame.offset(r[0])
         return conjugate_with_tangent(g, dg, beta, np.einsum('cm,pm->pc', dbeta, dr[:, 0, :]))
 
+    def configure(self, **settings):
+        """Change problem settings (e.g. direction, amplitude_floor); drops the cached evaluation."""
+        for name, value in settings.items():
+            if not hasattr(self, name):
+                raise AttributeError(f'{type(self).__name__} has no setting {name!r}')
+            setattr(self, name, value)
+        self._cache_key = None
+
     def evaluate(self, x):
         """Objective f, gradient df, constraints and their Jacobian at x (cached for the last x)."""
         x = np.asarray(x, float)
