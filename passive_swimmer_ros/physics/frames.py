@@ -127,7 +127,6 @@ def _least_squares_potential(ax_edges, ay_edges, h, n):
     import scipy.sparse as sp
     import scipy.sparse.linalg as spla
     idx = np.arange(n * n).reshape(n, n)  # idx[i, j]: i along alpha1, j along alpha2
-    rows = []
     # edges along alpha1: (i, j) -> (i+1, j)
     e1a, e1b = idx[:-1, :].ravel(), idx[1:, :].ravel()
     e2a, e2b = idx[:, :-1].ravel(), idx[:, 1:].ravel()
@@ -141,7 +140,6 @@ def _least_squares_potential(ax_edges, ay_edges, h, n):
     Gk = G[:, keep]
     L = (Gk.T @ Gk).tocsc()
     out = []
-    del rows
     solve = spla.factorized(L)
     for ax, ay in zip(ax_edges, ay_edges):
         b = Gk.T @ np.concatenate([ax.ravel(), ay.ravel()])
