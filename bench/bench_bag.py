@@ -26,7 +26,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[1] / 'passive_swimmer_ros'   # the package folder
 sys.path.insert(0, str(ROOT))
 
 

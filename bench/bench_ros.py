@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[1] / 'passive_swimmer_ros'   # the package folder
 sys.path.insert(0, str(ROOT / 'test'))
 
 from ros_helpers import NodeProcess, RosClient, new_domain  # noqa: E402
