@@ -17,13 +17,13 @@
 """
 from __future__ import annotations
 
-import math
 import os
 import sys
-from dataclasses import dataclass
 from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
+
+from passive_swimmer_ros.parameters import MODEL_PARAMS, ParamSpec, model_error, model_from  # noqa: F401 (re-exported for the nodes)
 
 # --------------------------------------------------------------------------------------------
 # Environment (no rclpy needed): keep DDS on loopback, find the message packages.
@@ -54,128 +54,6 @@ def ensure_ament_prefix() -> None:
     ament = [p for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
     if sys.prefix not in ament:
         os.environ['AMENT_PREFIX_PATH'] = os.pathsep.join([sys.prefix] + ament)
-
-
-# --------------------------------------------------------------------------------------------
-# Parameter specifications (no rclpy needed to validate)
-# --------------------------------------------------------------------------------------------
-
-@dataclass(frozen=True)
-class ParamSpec:
-    """One node parameter: type, default, description and the allowed values."""
-
-    name: str
-    default: Any
-    description: str
-    kind: str                       # 'double' | 'int' | 'string' | 'bool' | 'double_array'
-    lo: float | None = None         # numeric bounds (of each element for arrays)
-    hi: float | None = None
-    lo_open: bool = False           # lo excluded (e.g. stiffness > 0)
-    hi_open: bool = False
-    choices: tuple = ()             # strings: allowed values
-    length: int | None = None       # arrays: required length
-    read_only: bool = False
-
-    def allowed(self) -> str:
-        """Human text of the allowed values, used in descriptors and refusal reasons."""
-        if self.kind == 'string':
-            return ('one of ' + ', '.join(self.choices)) if self.choices else 'a string'
-        if self.kind == 'bool':
-            return 'true or false'
-        parts = []
-        if self.lo is not None:
-            parts.append(f"{'>' if self.lo_open else '>='} {self.lo:g}")
-        if self.hi is not None:
-            parts.append(f"{'<' if self.hi_open else '<='} {self.hi:g}")
-        rng = ' and '.join(parts)
-        if self.kind == 'double_array':
-            n = f'{self.length} ' if self.length else ''
-            return f'{n}numbers' + (f', each {rng}' if rng else '')
-        what = 'an integer' if self.kind == 'int' else 'a number'
-        return what + (f' {rng}' if rng else '')
-
-    def check(self, value) -> tuple[Any, str | None]:
-        """(normalised value, None) or (None, reason)."""
-        name = self.name
-        try:
-            if self.kind == 'string':
-                if not isinstance(value, str):
-                    raise TypeError
-                v = value.strip()
-                if self.choices:
-                    v = v.lower().replace('_', '-') if '-' in ''.join(self.choices) else v.lower()
-                if self.choices and v not in self.choices:
-                    return None, f'{name} must be {self.allowed()} (got {value!r})'
-                return v, None
-            if self.kind == 'bool':
-                if not isinstance(value, bool):
-                    raise TypeError
-                return value, None
-            if self.kind == 'double_array':
-                vals = [float(v) for v in value]
-                if self.length is not None and len(vals) != self.length:
-                    return None, f'{name} must be {self.allowed()} (got {len(vals)} values: {vals})'
-                for v in vals:
-                    err = self._range_error(v)
-                    if err:
-                        return None, f'{name} must be {self.allowed()} (got {vals})'
-                return vals, None
-            if self.kind == 'int':
-                if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-                    raise TypeError
-                v = int(value)
-            else:
-                if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-                    raise TypeError
-                v = float(value)
-            err = self._range_error(v)
-            if err:
-                return None, f'{name} must be {self.allowed()} (got {value!r})'
-            return v, None
-        except (TypeError, ValueError):
-            return None, f'{name} must be {self.allowed()} (got {value!r} of type {type(value).__name__})'
-
-    def _range_error(self, v: float) -> bool:
-        if not math.isfinite(v):
-            return True
-        if self.lo is not None and (v < self.lo or (self.lo_open and v == self.lo)):
-            return True
-        if self.hi is not None and (v > self.hi or (self.hi_open and v == self.hi)):
-            return True
-        return False
-
-
-# The swimmer model, shared by the optimizer and the simulator (SPEC section 1 defaults).
-MODEL_PARAMS: tuple[ParamSpec, ...] = (
-    ParamSpec('swimmer', 'purcell', 'Swimmer geometry: purcell (three collinear links) or tlink '
-              '(link 3 is a crossbar pinned at its midpoint, perpendicular at rest).', 'string',
-              choices=('purcell', 'tlink')),
-    ParamSpec('stiffness', 0.01, 'Torsional spring stiffness k of the passive joint alpha2 '
-              '(torque per rad, in the units of the drag model; c = 1, total length 1).', 'double',
-              lo=0.0, hi=1e6, lo_open=True),
-    ParamSpec('drag_ratio', 2.0, 'Resistive force theory ratio of lateral to tangential drag per '
-              'unit length (2 for slender bodies).', 'double', lo=0.0, hi=1e3, lo_open=True),
-    ParamSpec('drag_coefficient', 1.0, 'Tangential drag force per unit length and unit speed, c.',
-              'double', lo=0.0, hi=1e6, lo_open=True),
-    ParamSpec('link_lengths', [1 / 3, 1 / 3, 1 / 3], 'Lengths of links 1, 2 (middle) and 3.',
-              'double_array', lo=0.0, hi=1e3, lo_open=True, length=3),
-)
-
-
-def model_from(values: dict):
-    """The physics Swimmer for a dict of MODEL_PARAMS values (raises ValueError with a reason)."""
-    from passive_swimmer_ros.physics import make_swimmer
-    return make_swimmer(values['swimmer'], link_lengths=tuple(values['link_lengths']),
-                        drag_ratio=values['drag_ratio'], drag_coefficient=values['drag_coefficient'],
-                        stiffness=values['stiffness'])
-
-
-def model_error(values: dict) -> str | None:
-    try:
-        model_from(values)
-    except ValueError as exc:
-        return f'swimmer model refused: {exc}'
-    return None
 
 
 # --------------------------------------------------------------------------------------------

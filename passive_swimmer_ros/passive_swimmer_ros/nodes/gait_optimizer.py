@@ -37,20 +37,9 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from passive_swimmer_ros.nodes.common import (LATCHED_QOS, MODEL_PARAMS, STREAM_QOS, ParameterSet,
                                               ParamSpec, format_parameters, model_error, model_from,
                                               run_node)
+from passive_swimmer_ros.parameters import OPTIMIZER_PARAMS
 
 NODE_NAME = 'gait_optimizer'
-
-OPTIMIZER_PARAMS = MODEL_PARAMS + (
-    ParamSpec('fourier_order', 4, 'Number of harmonics n of the drive alpha1(t) = a0 + sum_i '
-              'a_i cos(2 pi i t/T) + b_i sin(2 pi i t/T).', 'int', lo=1, hi=8),
-    ParamSpec('joint_limit', 2.0, 'Bound on |alpha1| and |alpha2| along the whole cycle (rad).',
-              'double', lo=0.0, hi=math.pi, lo_open=True),
-    ParamSpec('frame', 'com-mean', 'Body frame in which displacement and speed are measured and '
-              'optimized.', 'string', choices=('middle', 'com-mean', 'min-perturbation')),
-    ParamSpec('waypoints', 100, 'Samples per period of the published ~/optimal_gait.', 'int',
-              lo=16, hi=1024),
-    ParamSpec('max_iterations', 200, 'Iteration limit of the optimizer.', 'int', lo=1, hi=100000),
-)
 
 OBJECTIVES = {'optimize_speed': 'speed', 'optimize_efficiency': 'efficiency',
               'optimize_fully_actuated': 'fully-actuated'}
