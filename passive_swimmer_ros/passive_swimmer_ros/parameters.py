@@ -11,6 +11,17 @@ from typing import Any
 
 import numpy as np
 
+# Physical and computational bounds of every input (CLI, nodes, physics API refuse beyond them).
+MAX_JOINT_ANGLE = math.pi
+"""rad: a drive whose joint angle exceeds pi folds one link through its neighbour."""
+PERIOD_RANGE = (1e-4, 1e6)
+"""s: gait periods accepted (the dynamics depend on k T only; this spans 10 decades)."""
+MAX_WAYPOINTS = 4096
+"""samples per period of any evaluation or published trajectory."""
+MAX_FOURIER_ORDER = 32
+"""harmonics of a drive."""
+
+
 @dataclass(frozen=True)
 class ParamSpec:
     """One node parameter: type, default, description and the allowed values."""
