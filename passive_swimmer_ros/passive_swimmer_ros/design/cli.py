@@ -140,7 +140,10 @@ def cmd_sweep(args) -> int:
         raise ValueError(f'{len(points) * len(objectives)} optimizations asked (limit 1000000)')
     spec = SweepSpec(base, tuple(a.name for a in axes), points, objectives, settings, how)
     show = not args.json and sys.stderr.isatty()
-    summary = run_sweep(spec, args.out, workers=workers, scheduler=scheduler, progress=show)
+    if not 0 <= args.commit_every <= 3600:
+        raise ValueError(f'--commit-every must be in 0..3600 s (got {args.commit_every})')
+    summary = run_sweep(spec, args.out, workers=workers, scheduler=scheduler, progress=show,
+                        flush_seconds=args.commit_every)
     if args.json:
         print(json.dumps(summary.to_dict()))
     else:
@@ -252,6 +255,8 @@ def register(subparsers):
     p.add_argument('--seed', type=int, default=0, help='seed of --samples (default 0)')
     p.add_argument('--sampler', default='lhs', choices=('lhs', 'random', 'sobol'),
                    help='sampling method of --samples (default lhs: Latin hypercube)')
+    p.add_argument('--commit-every', type=float, default=2.0, metavar='SECONDS',
+                   help='commit finished results to DIR at least this often (default 2; 0: every result)')
     p.set_defaults(func=_guard('sweep', cmd_sweep))
 
     p = subparsers.add_parser('atlas', help='plots of a sweep: optimum over the design space and gait shapes',

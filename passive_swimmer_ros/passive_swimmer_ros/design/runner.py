@@ -36,7 +36,8 @@ def default_workers() -> int:
 @contextlib.contextmanager
 def dask_client(workers: int | None = None, scheduler: str | None = None, timeout: float = 10.0):
     """A distributed.Client: on ``scheduler`` (tcp://HOST:PORT) or on a new LocalCluster of
-    ``workers`` single-threaded worker processes bound to 127.0.0.1 (dashboard off)."""
+    ``workers`` single-threaded worker processes bound to 127.0.0.1 (its HTTP endpoint on a free
+    127.0.0.1 port; no dashboard unless bokeh is installed)."""
     import dask
     from distributed import Client, LocalCluster
     for name in ('distributed', 'distributed.client', 'distributed.worker', 'distributed.nanny',
@@ -56,7 +57,7 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, timeou
             old = signal.signal(signal.SIGINT, signal.SIG_IGN)
             try:
                 cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host='127.0.0.1',
-                                       dashboard_address=None, silence_logs=logging.ERROR)
+                                       dashboard_address='127.0.0.1:0', silence_logs=logging.ERROR)
             except Exception as exc:  # noqa: BLE001 - report why the cluster did not start, in one line
                 raise RunnerError(f'cannot start a local Dask cluster of {n} workers ({type(exc).__name__}: {exc})')
             finally:

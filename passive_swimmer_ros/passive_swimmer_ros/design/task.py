@@ -74,6 +74,8 @@ def run_task(task: Task) -> dict:
                    energy=float(ev.energy), lighthill_efficiency=float(ev.lighthill_efficiency),
                    displacement=[float(v) for v in ev.displacement],
                    displacement_per_path_length=float(res.to_dict()['displacement_per_path_length']),
+                   corner_period=res.extra.get('corner_period'),
+                   period_over_corner_period=res.extra.get('period_over_corner_period'),
                    max_abs_alpha=[float(v) for v in ev.max_abs_alpha],
                    max_abs_torque=[float(v) for v in ev.max_abs_torque])
         return row
