@@ -219,3 +219,28 @@ def test_unreachable_scheduler_fails_with_exit_1(tmp_path, capsys):
     assert design_main(argv) == 1
     err = capsys.readouterr().err.strip()
     assert '\n' not in err and 'cannot reach the Dask scheduler' in err
+
+
+def test_sigterm_stops_cleanly_and_keeps_what_finished(tmp_path):
+    out = tmp_path / 'term'
+    cmd = [sys.executable, '-m', 'passive_swimmer_ros.design.cli', 'sweep', '--vary', 'link.2=0.2:0.6:8',
+           '--objective', 'speed', *FAST, '--out', str(out), '--workers', '2', '--commit-every', '0']
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 180
+        while not list(out.glob('results/part-*.parquet')):
+            assert p.poll() is None and time.monotonic() < deadline
+            time.sleep(0.05)
+        p.send_signal(signal.SIGTERM)     # like Ctrl-C: cancel what runs, keep what finished
+        _, err = p.communicate(timeout=60)
+        assert p.returncode == 130, err
+        assert 'interrupted' in err and 'Traceback' not in err, err
+        deadline = time.monotonic() + 15
+        while _group_alive(p.pid) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert not _group_alive(p.pid), 'worker processes outlived the stopped sweep'
+    finally:
+        if _group_alive(p.pid):
+            os.killpg(p.pid, signal.SIGKILL)
+    kept = pd.read_parquet(out / 'results')
+    assert 1 <= len(kept) < 8 and (kept['status'] == 'ok').all()

@@ -10,6 +10,7 @@ import argparse
 import json
 import math
 import os
+import signal
 import sys
 import time
 
@@ -27,11 +28,24 @@ def _one_line(exc) -> str:
     return ' '.join(str(exc).split()) or type(exc).__name__
 
 
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def _stop_on_sigterm():
+    """SIGTERM (kill, batch schedulers) stops like Ctrl-C: running tasks cancelled, results kept."""
+    import threading
+    if threading.current_thread() is threading.main_thread():
+        return signal.signal(signal.SIGTERM, _interrupt)
+    return None
+
+
 def _guard(name, fn):
     """fn(args) -> int, every failure turned into one stderr line and an exit code."""
     def run(args):
         from .runner import RunnerError
         from .store import StoreError
+        old = _stop_on_sigterm()
         try:
             return int(fn(args) or 0)
         except (ValueError, StoreError, argparse.ArgumentTypeError) as exc:
@@ -46,6 +60,9 @@ def _guard(name, fn):
         except Exception as exc:  # noqa: BLE001 - the CLI contract: one line, never a traceback
             print(f'passive-swimmer {name}: failed: {type(exc).__name__}: {_one_line(exc)}', file=sys.stderr)
             return 1
+        finally:
+            if old is not None:
+                signal.signal(signal.SIGTERM, old)
     return run
 
 

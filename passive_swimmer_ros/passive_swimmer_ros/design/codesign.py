@@ -131,12 +131,19 @@ class Evaluator:
         self.store = store
         self.cache: dict = {}
         self.history: list = []
+        self._asked: set = set()
         self._base_desc = base.describe()
+        if store is not None:       # resume: designs already evaluated in the store are not run again
+            from .task import FINAL_STATUSES
+            for r in store.table().to_pylist():
+                if r['status'] in FINAL_STATUSES:
+                    self.cache[r['key']] = r
 
     def key(self, point):
         return point_key(self._base_desc, point, self.settings, self.objective)
 
     def __call__(self, points, objective=None):
+        """Rows of the design points (evaluated on Dask unless cached); history: every distinct design asked."""
         objective = objective or self.objective
         tasks, keys = [], []
         for p in points:
@@ -144,14 +151,17 @@ class Evaluator:
             keys.append(k)
             if k not in self.cache and all(t.key != k for t in tasks):
                 tasks.append(Task(k, self.base, dict(p), objective, dict(self.settings)))
-        rows = []
         if tasks:
+            rows = []
             execute(self.client, tasks, lambda r: r is not None and rows.append(r))
             for r in rows:
                 self.cache[r['key']] = r
-                self.history.append(r)
             if self.store is not None:
                 self.store.write(rows)
+        for k in dict.fromkeys(keys):
+            if k not in self._asked:
+                self._asked.add(k)
+                self.history.append(self.cache[k])
         return [self.cache[k] for k in keys]
 
 
