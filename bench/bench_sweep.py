@@ -117,12 +117,19 @@ def main():
     t_est = n_designs * cpu_task / (cores * max(eff, 1e-3)) + cpu_task
     sched_rate = 1.0 / noop
     need_rate = cores / cpu_task
+    limits = []
+    if need_rate > 0.5 * sched_rate:
+        limits.append(f'the scheduler: {need_rate:.0f} tasks/s needed, {sched_rate:.0f} tasks/s measured here '
+                      '(its own process shares these 2 cores with the workers; batch several designs per task '
+                      'to cut the rate)')
+    if need_rate * commit > 0.5:
+        limits.append(f'the client commits: {need_rate * commit:.2f} s of Parquet writes per second')
+    limits.append('the per-design optimization time itself (fourier order; efficiency continuation costs more) and '
+                  'the tail of the slowest designs (one task length at the end)')
     print(f'estimate, 1e4 designs x 1 objective on 100 cores: {t_ideal / 60:.1f} min of pure computation '
-          f'({cpu_task:.2f} CPU s each); with the measured efficiency and one task of tail, {t_est / 60:.1f} min. '
-          f'The scheduler would need {need_rate:.0f} tasks/s (measured here: {sched_rate:.0f} tasks/s on a loaded '
-          f'2-core machine) and the client {need_rate * commit * 1e3:.1f} ms/s of commits: neither limits; the '
-          f'limit is the per-design optimization time itself (fourier order, efficiency continuation) and the '
-          f'tail of the slowest designs.')
+          f'({cpu_task:.2f} CPU s each); with the measured parallel efficiency and one task of tail: '
+          f'{t_est / 60:.1f} min. Needs {need_rate:.0f} tasks/s from the scheduler (measured {sched_rate:.0f}) and '
+          f'{need_rate * commit * 1e3:.0f} ms/s of client commits. Limited by: ' + '; '.join(limits) + '.')
     print(f'load average at end: {" ".join(f"{v:.2f}" for v in os.getloadavg())}')
 
 

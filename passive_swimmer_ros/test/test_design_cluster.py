@@ -132,14 +132,20 @@ def test_sweep_on_an_external_scheduler(tmp_path):
                 time.sleep(1)
         out = tmp_path / 'ext'
         r = subprocess.run([sys.executable, '-m', 'passive_swimmer_ros.design.cli', 'sweep', '--vary',
-                            'link.1=0.2,0.3,0.4,0.5', '--objective', 'speed', *FAST, '--out', str(out),
-                            '--scheduler', addr, '--json'], capture_output=True, text=True, timeout=300)
+                            'link.1=0.2:0.5', '--samples', '4', '--seed', '7', '--objective', 'speed', *FAST,
+                            '--out', str(out), '--scheduler', addr, '--json'],
+                           capture_output=True, text=True, timeout=300)
         assert r.returncode == 0, r.stderr
         summary = json.loads(r.stdout)
         assert summary == {'computed': 4, 'skipped': 0, 'failed': 0, 'results': str(out / 'results')}
         df = pq.read_table(out / 'results').to_pandas()
         assert len(df) == 4 and (df['status'] == 'ok').all()
         assert set(df['worker']) <= workers
+        from passive_swimmer_ros.design.space import sample
+        drawn = sample([parse_vary('link.1=0.2:0.5', BASE, sampling=True)], 4, seed=7)   # Latin hypercube
+        assert sorted(df['link.1']) == sorted(p['link.1'] for p in drawn)
+        assert design_main(['atlas', str(out), '--png', str(tmp_path / 'lhs.png')]) == 0
+        assert (tmp_path / 'lhs.png').stat().st_size > 10000
     finally:
         _stop(procs[1:])
         _stop(procs[:1])
