@@ -75,7 +75,10 @@ def test_codesign_matches_or_beats_a_fine_sweep(client, tmp_path):
     assert (t['status'] == 'ok').all()
     best_sweep = t['speed'].max()
     axes = parse_design('link.2=0.15:0.6', BASE)
-    ev = Evaluator(client, BASE, 'speed', SETTINGS)
+    store = ResultStore(str(tmp_path / 'cd'))
+    store.open({'base': BASE.describe(), 'settings': SETTINGS, 'varied': ['link.2'], 'objectives': ['speed'],
+                'sampling': {'mode': 'codesign'}})
+    ev = Evaluator(client, BASE, 'speed', SETTINGS, store=store)
     res = codesign(ev, axes, tolerance=0.02, budget=30)
     out = res.to_dict()
     assert out['best_value'] >= best_sweep * (1 - 1e-9), (out['best_design'], t[['link.2', 'speed']])
@@ -85,6 +88,13 @@ def test_codesign_matches_or_beats_a_fine_sweep(client, tmp_path):
     from passive_swimmer_ros.design.task import Task, run_task
     again = run_task(Task('x', BASE, out['best_design'], 'speed', SETTINGS))
     assert again['speed'] == pytest.approx(out['best_value'], rel=1e-9)
+    # every evaluation is in the store (the paper's design too, plotted at its own link fraction)
+    assert len(store.table()) == out['evaluations']
+    assert design_main(['atlas', str(tmp_path / 'cd'), '--png', str(tmp_path / 'cd.png')]) == 0
+    # a second co-design on the same store evaluates nothing new and finds the same design
+    ev2 = Evaluator(client, BASE, 'speed', SETTINGS, store=store)
+    again = codesign(ev2, axes, tolerance=0.02, budget=30).to_dict()
+    assert again['best_design'] == out['best_design'] and len(store.table()) == out['evaluations']
 
 
 def _free_port():

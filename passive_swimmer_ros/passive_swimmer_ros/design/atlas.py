@@ -57,6 +57,10 @@ def write_atlas(directory: str, png: str, objectives=None, dpi: int = 110) -> di
         raise ValueError(f'{directory!r}: no results yet')
     rows = table.to_pylist()
     varied = list(manifest['varied'])
+    for r in rows:                 # a row of the base design (co-design's reference) has no design values
+        for name in varied:
+            if r.get(name) is None:
+                r[name] = _base_value(manifest, name)
     present = [o for o in dict.fromkeys(r['objective'] for r in rows)]
     objectives = [o for o in (objectives or present)]
     missing = [o for o in objectives if o not in present]
@@ -89,6 +93,18 @@ def write_atlas(directory: str, png: str, objectives=None, dpi: int = 110) -> di
     fig.savefig(png, dpi=int(dpi))
     plt.close(fig)
     return info
+
+
+def _base_value(manifest, name):
+    base = manifest['base']
+    if name.startswith('link.'):
+        lengths = base['link_lengths']
+        return lengths[int(name.split('.')[1]) - 1] / sum(lengths)
+    if name.startswith('stiffness'):
+        return base['stiffness']
+    if name == 'fourier_order':
+        return manifest['settings']['fourier_order']
+    return base[name]
 
 
 def _plot_points(ax3, varied, ok, bad, col, label, obj, sampled):
