@@ -69,7 +69,7 @@ def main():
     print(f'in-process: {serial_wall:.2f} s wall, {serial_cpu:.2f} s CPU -> {per_task:.3f} s wall and '
           f'{serial_cpu / len(tasks):.3f} s CPU per optimization')
 
-    rates, peak = {}, {}
+    rates, peak, share = {}, {}, {}
     for n in (1, 2):
         with dask_client(workers=n) as client:
             warm = [Task(t.key + f'-warm{n}', t.base, t.point, t.objective, t.settings) for t in tasks[:n]]
@@ -79,7 +79,10 @@ def main():
             # the same numbers as in-process (the optimization is deterministic)
             ref = {r['key']: r['speed'] for r in serial}
             assert all(abs(r['speed'] - ref[r['key']]) <= 1e-12 * abs(ref[r['key']]) for r in rows)
-            print(f'{n} worker(s): {wall:.2f} s -> {rates[n]:.3f} designs/s')
+            cpu = sum(r['cpu_time'] for r in rows)
+            share[n] = cpu / (wall * n)
+            print(f'{n} worker(s): {wall:.2f} s -> {rates[n]:.3f} designs/s; the workers got {100 * share[n]:.0f} % '
+                  f'of {n} core(s) ({cpu:.1f} CPU s in tasks)')
             if n == 1:
                 overhead_1 = (wall - serial_wall) / len(tasks)
             if n == 2:
@@ -90,7 +93,9 @@ def main():
                 del futs
             peak[n] = client.run(_peak_rss_mb)
     eff = rates[2] / (2 * rates[1])
-    print(f'parallel efficiency on 2 workers: {100 * eff:.1f} % (goal >= 85 %)')
+    print(f'parallel efficiency on 2 workers: {100 * eff:.1f} % (goal >= 85 %); busy share of their cores: '
+          f'{100 * share[1]:.0f} % (1 worker), {100 * share[2]:.0f} % (2 workers): time not spent in tasks is other '
+          'processes on the cores, scheduling and the tail')
     print(f'scheduling overhead: {1e3 * noop:.2f} ms per no-op task (2 workers, {a.noop_tasks} tasks); '
           f'1-worker sweep vs in-process: {1e3 * overhead_1:+.1f} ms per optimization')
     worst = max(max(v.values()) for v in peak.values())

@@ -40,7 +40,8 @@ BASE_COLUMNS = [
     ('speed', _F64), ('forward_speed', _F64), ('efficiency', _F64), ('average_power', _F64), ('energy', _F64),
     ('lighthill_efficiency', _F64), ('displacement', _LIST), ('displacement_per_path_length', _F64),
     ('max_abs_alpha', _LIST), ('max_abs_torque', _LIST),
-    ('iterations', pa.int64()), ('evaluations', pa.int64()), ('wall_time', _F64), ('worker', pa.string()),
+    ('iterations', pa.int64()), ('evaluations', pa.int64()), ('wall_time', _F64), ('cpu_time', _F64),
+    ('worker', pa.string()),
     ('finished_at', pa.timestamp('us', tz='UTC')),
 ]
 _BASE_NAMES = {n for n, _ in BASE_COLUMNS}

@@ -47,7 +47,7 @@ def base_row(task: Task) -> dict:
 def run_task(task: Task) -> dict:
     """The result row of one task (see store.SCHEMA for the columns)."""
     from ..optimize import optimize_gait
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     row = base_row(task)
     try:
         try:
@@ -84,4 +84,5 @@ def run_task(task: Task) -> dict:
         return row
     finally:
         row['wall_time'] = time.perf_counter() - t0
+        row['cpu_time'] = time.process_time() - c0
         row['worker'] = worker_name()
