@@ -27,7 +27,7 @@ sys.path.insert(0, str(ROOT / 'test'))
 from ros_helpers import NodeProcess, RosClient, new_domain  # noqa: E402
 
 from passive_swimmer_ros.physics import simulation as S  # noqa: E402
-from passive_swimmer_ros.nodes.common import LATCHED_QOS, STREAM_QOS  # noqa: E402
+from passive_swimmer_ros.nodes.qos import LATCHED_QOS, STREAM_QOS  # noqa: E402
 from passive_swimmer_ros.physics import make_swimmer  # noqa: E402
 
 DOMAIN = int(os.environ['PSR_BENCH_DOMAIN']) if os.environ.get('PSR_BENCH_DOMAIN') else new_domain()

@@ -21,11 +21,12 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
-from passive_swimmer_ros.nodes.common import LATCHED_QOS, STREAM_QOS, ros_environment
+from passive_swimmer_ros.nodes.environment import TEST_DOMAINS, ros_environment
+from passive_swimmer_ros.nodes.qos import LATCHED_QOS, STREAM_QOS
 
 ROOT = Path(__file__).resolve().parents[1]
-DOMAIN_BASE = int(os.environ.get('PSR_TEST_DOMAIN_BASE', '100'))
-DOMAIN_COUNT = int(os.environ.get('PSR_TEST_DOMAIN_COUNT', '50'))
+DOMAIN_BASE = int(os.environ.get('PSR_TEST_DOMAIN_BASE', str(TEST_DOMAINS.start)))
+DOMAIN_COUNT = int(os.environ.get('PSR_TEST_DOMAIN_COUNT', str(len(TEST_DOMAINS))))
 _lock = threading.Lock()
 _held: dict[int, object] = {}
 _next = [0]

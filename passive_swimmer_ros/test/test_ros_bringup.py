@@ -14,7 +14,7 @@ import pytest
 
 from ros_helpers import ROOT, new_domain
 
-from passive_swimmer_ros.nodes.common import ros_environment
+from passive_swimmer_ros.nodes.environment import ros_environment
 
 pytestmark = pytest.mark.ros
 BRINGUP = [sys.executable, '-m', 'passive_swimmer_ros.nodes.bringup']

@@ -13,7 +13,7 @@ import pytest
 
 from ros_helpers import ROOT, NodeProcess, RosClient, assert_clean_exit, new_domain
 
-from passive_swimmer_ros.nodes.common import ros_environment
+from passive_swimmer_ros.nodes.environment import ros_environment
 
 PKG = 'passive_swimmer_ros'
 EXECUTABLES = ('gait_optimizer', 'swimmer_simulator', 'bag_recorder', 'bag_player', 'passive_swimmer_bringup')

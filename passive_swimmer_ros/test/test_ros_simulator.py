@@ -9,19 +9,12 @@ import pytest
 
 from ros_helpers import NodeProcess, RosClient, assert_clean_exit, deep_qos, new_domain
 
-from passive_swimmer_ros.physics import simulation as S
-from passive_swimmer_ros.physics import evaluate_gait, fourier, make_frame, make_swimmer, simulate_transient
+from test_simulation import DRIVE, PERIOD, samples
+
+from passive_swimmer_ros.physics import evaluate_gait, fourier, make_frame, make_swimmer
+from passive_swimmer_ros.physics.reconstruction import se2_between, se2_compose
 
 MODULE = 'passive_swimmer_ros.nodes.swimmer_simulator'
-DRIVE = np.array([0.0, 1.0, 0.0, 0.0, 0.2])    # alpha1 = cos(2 pi t/T) + 0.2 sin(4 pi t/T)
-PERIOD = 4.0
-
-
-def samples(coeffs=DRIVE, period=PERIOD, n=100, endpoint=True):
-    k = np.arange(n + 1 if endpoint else n)
-    t = k * period / n
-    a, _ = fourier.evaluate_at(coeffs, k / n)
-    return t, a
 
 
 def trajectory(coeffs=DRIVE, period=PERIOD, n=100, names=('alpha1', 'alpha2')):
@@ -46,108 +39,11 @@ def latest(statuses) -> dict:
     return max((values(s) for s in statuses), key=lambda v: int(v['sequence']))
 
 
-# ------------------------------------------------------------------ gait validation (no ROS)
-
-def test_gait_validation_accepts_periodic_gaits_and_explains_rejections():
-    t, a = samples()
-    g = S.gait_from_samples(['alpha1', 'alpha2'], t, np.stack([a, 0 * a], 1))
-    assert g.kind == 'fourier' and g.period == pytest.approx(PERIOD) and g.ignored == ('alpha2',)
-    assert np.allclose(g.coefficients, DRIVE, atol=1e-12)
-    t2, a2 = samples(endpoint=False)          # uniformly sampled without the endpoint
-    g2 = S.gait_from_samples(['alpha1'], t2, a2[:, None])
-    assert g2.period == pytest.approx(PERIOD) and np.allclose(g2.coefficients, DRIVE, atol=1e-12)
-    tn = PERIOD * np.sort(np.r_[0.0, np.random.default_rng(1).uniform(0, 1, 60), 1.0])
-    an, _ = fourier.evaluate_at(DRIVE, tn / PERIOD)
-    g3 = S.gait_from_samples(['alpha1'], tn, an[:, None])   # non-uniform: periodic spline
-    assert g3.kind == 'spline'
-    tt = np.linspace(0, PERIOD, 333)
-    assert np.max(np.abs(g3(tt)[0] - fourier.evaluate_at(DRIVE, tt / PERIOD)[0])) < 1e-3
-
-    bad = [
-        (['a', 'b'], t, np.stack([a, a], 1), 'joint names'),
-        (['alpha2'], t, a[:, None], 'joint names'),
-        (['alpha1', 'alpha1'], t, np.stack([a, a], 1), 'duplicate'),
-        (['alpha1'], [], np.zeros((0, 1)), 'at least 4 points'),
-        (['alpha1'], t[:3], a[:3, None], 'at least 4 points'),
-        (['alpha1'], np.r_[t[:10], t[9], t[11:]], a[:, None], 'increase strictly'),
-        (['alpha1'], t, np.linspace(0, 1, t.size)[:, None], 'not periodic'),
-        (['alpha1', 'alpha2'], t, a[:, None], 'positions'),
-        (['alpha1'], t, np.r_[a[:5], np.nan, a[6:]][:, None], 'finite'),
-        (['alpha1'], t, np.zeros((t.size, 1)), 'does not move'),
-    ]
-    for names, tt_, pos, word in bad:
-        with pytest.raises(S.GaitError, match=word):
-            S.gait_from_samples(names, tt_, pos)
-
-
-def test_drive_blend_is_continuous_and_smooth():
-    t, a = samples()
-    gA = S.gait_from_samples(['alpha1'], t, a[:, None])
-    tB, aB = samples(np.array([0.3, 0.5, 0.4]), 3.0)
-    gB = S.gait_from_samples(['alpha1'], tB, aB[:, None])
-    old = S.Drive(gA, 0.0)
-    new = S.Drive(gB, 2.7, previous=old, transition=1.0)
-    for tc in (2.7, 3.7):
-        e = 1e-7
-        (a0, d0), (a1, d1) = new(np.array([tc - e])), new(np.array([tc + e]))
-        assert abs(a1 - a0) < 1e-6 and abs(d1 - d0) < 1e-5
-    assert np.allclose(new(np.array([2.7]))[0], old(np.array([2.7]))[0])
-    assert np.allclose(new(np.array([5.0]))[0], gB(np.array([5.0 - 2.7]))[0])
-    # joining at the best-matching phase: the blend has little to do
-    j = S.Drive.joining(gB, 2.7, old, 1.0)
-    a_old = old(np.array([2.7]))[0][0]
-    assert abs(gB(np.array([2.7 - j.t_start]))[0][0] - a_old) < 0.1   # (position and rate matched)
-    assert j.first_boundary(2.7) >= 2.7 and (j.first_boundary(2.7) - j.t_start) % 3.0 == pytest.approx(0, abs=1e-9)
-    tt = np.linspace(2.0, 5.0, 3001)
-    assert np.max(np.abs(np.diff(j(tt)[0]))) < 0.01
-
-
-# ------------------------------------------------------------------ integrator (no ROS)
-
-def test_collocation_matches_dop853_and_the_exact_limit_cycle():
-    sw = make_swimmer('purcell')
-    t, a = samples()
-    g = S.gait_from_samples(['alpha1'], t, a[:, None])
-    ts = np.linspace(0, 2 * PERIOD, 81)
-    res = {}
-    for integ in ('collocation', 'dop853'):
-        sim = S.SwimmerSim(sw, pose=(0.1, -0.2, 0.3), alpha2=0.4, integrator=integ, tolerance=1e-9)
-        sim.start(S.Drive(g, 0.0), 0.0)
-        res[integ] = sim.state(ts)
-    assert np.max(np.abs(res['collocation'] - res['dop853'])) < 1e-7
-    tr, _, a2 = simulate_transient(sw, DRIVE, PERIOD, cycles=2, alpha2_0=0.4, rtol=1e-11, atol=1e-13,
-                                   points_per_cycle=40)
-    assert np.max(np.abs(np.interp(ts, tr, a2) - res['collocation'][:, 0])) < 1e-8
-    # the right-hand side is the physics' passive ODE
-    sim = S.SwimmerSim(sw, alpha2=0.4)
-    sim.start(S.Drive(g, 0.0), 0.0)
-    out = sim.outputs(np.array([0.37, 1.9]))
-    a1, a1d = out['alpha'][:, 0], out['alpha_dot'][:, 0]
-    assert np.allclose(out['alpha_dot'][:, 1], sw.passive_alpha2_rate(a1, a1d, out['alpha'][:, 1]), rtol=1e-12)
-    assert np.allclose(out['xi'], sw.body_velocity(out['alpha'], out['alpha_dot']), rtol=1e-12)
-    assert np.allclose(out['tau'][:, 0], sw.torques(out['alpha'], out['alpha_dot'])[:, 0], rtol=1e-12)
-    assert np.allclose(out['tau'][:, 1], -sw.stiffness * out['alpha'][:, 1])
-
-
-@pytest.mark.parametrize('kind', ['purcell', 'tlink'])
-def test_cycle_displacement_equals_evaluate_gait(kind):
-    sw = make_swimmer(kind, stiffness=0.02)
-    t, a = samples()
-    g = S.gait_from_samples(['alpha1'], t, a[:, None])
-    sim = S.SwimmerSim(sw)
-    sim.start(S.Drive(g, 0.0), 0.0)
-    y = sim.state(np.array([4 * PERIOD, 5 * PERIOD]))
-    d = S.se2_between(y[0, 1:4], y[1, 1:4])
-    ev = evaluate_gait(sw, DRIVE, PERIOD, frame='middle')
-    assert np.allclose(d, ev.displacement_middle, atol=1e-9 * max(1, np.abs(ev.displacement_middle).max()))
-    assert y[1, 4] - y[0, 4] == pytest.approx(ev.energy_driven_joint, rel=1e-7)
-
-
 def test_cdr_batch_round_trips():
     from rclpy.serialization import deserialize_message
     from sensor_msgs.msg import JointState
 
-    from passive_swimmer_ros.nodes.common import CdrBatch, stamp_parts
+    from passive_swimmer_ros.nodes.cdr import CdrBatch, stamp_parts
     js = JointState(name=['alpha1', 'alpha2'], position=[0.0, 0.0], velocity=[0.0, 0.0], effort=[0.0, 0.0])
     slots = {'sec': ('header.stamp.sec', 'i4'), 'nsec': ('header.stamp.nanosec', 'u4'),
              'p0': ('position[0]', 'f8'), 'p1': ('position[1]', 'f8'), 'e1': ('effort[1]', 'f8')}
@@ -174,7 +70,7 @@ def test_topics_and_mean_speed_match_the_prediction_within_one_percent():
     from trajectory_msgs.msg import JointTrajectory
     from visualization_msgs.msg import MarkerArray
 
-    from passive_swimmer_ros.nodes.common import LATCHED_QOS
+    from passive_swimmer_ros.nodes.qos import LATCHED_QOS
     domain = new_domain()
     cycles = 5
     proc = NodeProcess.module(MODULE, domain, ros_args=[
@@ -236,7 +132,7 @@ def test_topics_and_mean_speed_match_the_prediction_within_one_percent():
     m0 = markers[10]
     assert [m.id for m in m0.markers] == [0, 1, 2] and m0.markers[0].header.frame_id == 'world'
     k = int(round(stamp(m0.markers[0]) * 100))
-    links = S.se2_compose(P[k], sw.link_poses(q[k]))
+    links = se2_compose(P[k], sw.link_poses(q[k]))
     got = np.array([[m.pose.position.x, m.pose.position.y] for m in m0.markers])
     assert np.allclose(got, links[:, :2], atol=1e-12)
 
@@ -247,11 +143,11 @@ def test_topics_and_mean_speed_match_the_prediction_within_one_percent():
     speeds_mid, speeds_com = [], []
     for n in range(1, cycles):
         i0, i1 = int(round(n * PERIOD * 100)), int(round((n + 1) * PERIOD * 100))
-        d = S.se2_between(P[i0], P[i1])
+        d = se2_between(P[i0], P[i1])
         speeds_mid.append(np.hypot(d[0], d[1]) / PERIOD)
-        g0 = S.se2_compose(P[i0], frame.offset(q[i0])[0])
-        g1 = S.se2_compose(P[i1], frame.offset(q[i1])[0])
-        dc = S.se2_between(g0, g1)
+        g0 = se2_compose(P[i0], frame.offset(q[i0])[0])
+        g1 = se2_compose(P[i1], frame.offset(q[i1])[0])
+        dc = se2_between(g0, g1)
         speeds_com.append(np.hypot(dc[0], dc[1]) / PERIOD)
     assert abs(np.mean(speeds_mid) / ev_mid.speed - 1) < 0.01
     assert abs(np.mean(speeds_com) / ev_com.speed - 1) < 0.01
@@ -269,7 +165,7 @@ def test_bad_gaits_are_rejected_and_the_previous_gait_keeps_running():
     from sensor_msgs.msg import JointState
     from trajectory_msgs.msg import JointTrajectory
 
-    from passive_swimmer_ros.nodes.common import LATCHED_QOS
+    from passive_swimmer_ros.nodes.qos import LATCHED_QOS
     domain = new_domain()
     proc = NodeProcess.module(MODULE, domain, ros_args=['--params-file', 'config/swimmer_simulator.yaml',
                                                         '-p', 'real_time_factor:=4.0', '-p', 'publish_clock:=true',
@@ -346,7 +242,7 @@ def test_real_time_rate_and_external_clock():
     from sensor_msgs.msg import JointState
     from trajectory_msgs.msg import JointTrajectory
 
-    from passive_swimmer_ros.nodes.common import LATCHED_QOS, STREAM_QOS
+    from passive_swimmer_ros.nodes.qos import LATCHED_QOS, STREAM_QOS
     domain = new_domain()
     proc = NodeProcess.module(MODULE, domain, ros_args=['-p', 'pose_rate:=25.0'])  # real time, 100 Hz
     ext = NodeProcess.module(MODULE, domain, ros_args=['-r', '__node:=follower', '-r', 'joint_states:=follower/js',
@@ -402,7 +298,7 @@ def _time(t):
 def test_ctrl_c_while_simulating_flat_out_exits_cleanly():
     from trajectory_msgs.msg import JointTrajectory
 
-    from passive_swimmer_ros.nodes.common import LATCHED_QOS
+    from passive_swimmer_ros.nodes.qos import LATCHED_QOS
     domain = new_domain()
     proc = NodeProcess.module(MODULE, domain, ros_args=['-p', 'real_time_factor:=0.0'])
     with RosClient(domain) as cl:

@@ -27,27 +27,24 @@ recorded publishers agreed; TRANSIENT_LOCAL topics are republished latched).
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 import threading
 import time
 
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.duration import Duration
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.node import Node
+from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter
 from rclpy.qos import ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
-from rclpy.utilities import remove_ros_args
 from rosgraph_msgs.msg import Clock
 
 from passive_swimmer_ros.bag.errors import BagError
 from passive_swimmer_ros.bag.reader import BagReader
 from passive_swimmer_ros.bag.ros_interop import describe_qos, import_message_type, playback_qos
-from passive_swimmer_ros.nodes.common import (LATCHED_QOS, ParameterSet, ParamSpec, StartupError,
-                                              ensure_ament_prefix)
+from passive_swimmer_ros.nodes.qos import LATCHED_QOS
+from passive_swimmer_ros.nodes.ros_parameters import ParameterSet
+from passive_swimmer_ros.nodes.runner import RunnableNode, StartupError, run_node
+from passive_swimmer_ros.parameters import ParamSpec
 
 NODE_NAME = 'bag_player'
 MAX_SLEEP = 0.05            # s: the longest sleep, so stop requests are served promptly
@@ -76,7 +73,7 @@ PARAMS: tuple[ParamSpec, ...] = (
 )
 
 
-class BagPlayer(Node):
+class BagPlayer(RunnableNode):
     """The player node; :meth:`play` replays until the end (or a stop)."""
 
     def __init__(self, node_name: str = NODE_NAME, **kwargs):
@@ -93,7 +90,11 @@ class BagPlayer(Node):
             self.reader = BagReader(v['bag'])
         except BagError as exc:
             raise StartupError(str(exc)) from None
-        self._stop_event = threading.Event()
+        length = (self.reader.end_time - self.reader.start_time) / 1e9
+        if v['start_offset'] > length:
+            self.reader.close()
+            raise StartupError(f"start_offset {v['start_offset']:g} s is beyond the end of the bag "
+                               f"({length:.6g} s long): nothing to play")
         self._players = {}
         wanted = [t if t.startswith('/') else '/' + t for t in (topics_param.value or []) if t.strip()]
         recorded = {t.name: t for t, _ in self.reader.topics}
@@ -126,12 +127,9 @@ class BagPlayer(Node):
         self.played = 0
 
     # ------------------------------------------------------------------ playback
-    def request_stop(self) -> None:
-        self._stop_event.set()
-
     @property
     def stopped(self) -> bool:
-        return self._stop_event.is_set()
+        return self.stop_event.is_set()
 
     def _publish_clock(self, bag_time_ns: int) -> None:
         msg = Clock()
@@ -148,7 +146,7 @@ class BagPlayer(Node):
             if not logged:
                 self.get_logger().info(f'waiting for subscribers on {", ".join(missing)}')
                 logged = True
-            self._stop_event.wait(0.05)
+            self.stop_event.wait(0.05)
         return False
 
     def play(self) -> None:
@@ -156,7 +154,7 @@ class BagPlayer(Node):
         v = self._params.values
         if v['wait_for_subscribers'] and not self.wait_for_subscribers():
             return
-        if v['delay'] > 0 and self._stop_event.wait(v['delay']):
+        if v['delay'] > 0 and self.stop_event.wait(v['delay']):
             return
         start = self.reader.start_time + int(round(v['start_offset'] * 1e9))
         duration = max(0, self.reader.end_time - start)
@@ -170,7 +168,8 @@ class BagPlayer(Node):
             self.get_logger().info(f'played {n} messages in {time.monotonic() - begun:.3f} s')
             if not v['loop'] or n == 0:
                 break
-        self._wait_for_acks()
+        if not self.stopped:          # a stop (signal) must end within the runner's grace
+            self._wait_for_acks()
 
     def _play_once(self, start: int, rate: float, clock_hz: float) -> int:
         players = self._players
@@ -212,10 +211,14 @@ class BagPlayer(Node):
                 self.get_logger().warning(f'{publisher.topic_name}: not every subscriber acknowledged '
                                           f'all messages within {ACK_TIMEOUT:g} s')
 
+    @property
+    def exit_at_end(self) -> bool:
+        return self._params.values['exit_at_end']
+
     def idle(self) -> None:
         """Keep the publishers (latched topics) alive until a stop."""
         self.get_logger().info('playback finished; keeping the publishers until Ctrl-C')
-        while not self._stop_event.wait(0.1):
+        while not self.stop_event.wait(0.1):
             pass
 
     def close(self) -> None:
@@ -264,59 +267,25 @@ def overrides_from_cli(args: argparse.Namespace) -> list[Parameter]:
     return out
 
 
-def main(args: list[str] | None = None) -> int:
-    argv = list(sys.argv if args is None else args)
-    cli = build_parser().parse_args(remove_ros_args(argv)[1:])
-    ensure_ament_prefix()
-    node_box: list[BagPlayer] = []
-    stop_early = threading.Event()
-
-    def on_signal(signum, frame):
-        stop_early.set()
-        if node_box:
-            node_box[0].request_stop()
-
-    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    node = executor = spinner = None
-    rc = 0
+def _play(node: BagPlayer, executor) -> None:
+    """The player's work: callbacks in a thread, playback in the main thread."""
+    spinner = threading.Thread(target=_spin, args=(executor,), daemon=True)
+    spinner.start()
     try:
-        node = BagPlayer(parameter_overrides=overrides_from_cli(cli))
-        node_box.append(node)
-        if stop_early.is_set():
-            node.request_stop()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        spinner = threading.Thread(target=_spin, args=(executor,), daemon=True)
-        spinner.start()
         node.play()
-        if not node.stopped and not node._params.values['exit_at_end']:
+        if not node.stopped and not node.exit_at_end:
             node.idle()
-    except (StartupError, BagError, ValueError) as exc:
-        print(f'{NODE_NAME}: error: {exc}', file=sys.stderr)
-        rc = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        try:
-            if executor is not None:
-                executor.shutdown(timeout_sec=1.0)
-            if spinner is not None:
-                spinner.join(timeout=2.0)
-            if node is not None:
-                node.close()
-                node.destroy_node()
-        except Exception as exc:  # noqa: BLE001 - never a traceback on the way out
-            print(f'{NODE_NAME}: error while closing: {exc}', file=sys.stderr)
-            rc = rc or 1
-        finally:
-            rclpy.try_shutdown()
-            for sig, handler in previous.items():
-                signal.signal(sig, handler)
-    return rc
+    finally:            # the spinner leaves the executor before the node is destroyed
+        executor.shutdown(timeout_sec=1.0)
+        spinner.join(timeout=1.0)
 
 
-def _spin(executor: SingleThreadedExecutor) -> None:
+def main(args: list[str] | None = None) -> int:
+    return run_node(NODE_NAME, lambda cli: BagPlayer(parameter_overrides=overrides_from_cli(cli)), args,
+                    parse=build_parser().parse_args, work=_play, num_threads=1)
+
+
+def _spin(executor) -> None:
     try:
         executor.spin()
     except (ExternalShutdownException, Exception):  # noqa: BLE001 - shutting down

@@ -30,22 +30,17 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import signal
 import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.callback_groups import CallbackGroup
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
-from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.signals import SignalHandlerOptions
 from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
-from rclpy.utilities import remove_ros_args
 from std_srvs.srv import Trigger
 
 from passive_swimmer_ros.bag.errors import BagError
@@ -54,7 +49,9 @@ from passive_swimmer_ros.bag.ros_interop import (describe_qos, import_message_ty
                                                  offered_profiles, subscription_qos)
 from passive_swimmer_ros.bag.schema import message_definition
 from passive_swimmer_ros.bag.writer import BagWriter, validate_options
-from passive_swimmer_ros.nodes.common import ParameterSet, ParamSpec, StartupError, ensure_ament_prefix
+from passive_swimmer_ros.nodes.ros_parameters import ParameterSet
+from passive_swimmer_ros.nodes.runner import RunnableNode, StartupError, run_node
+from passive_swimmer_ros.parameters import ParamSpec
 
 NODE_NAME = 'bag_recorder'
 WAIT_TIMEOUT_NS = 20_000_000          # a wake-up at least every 20 ms for services and signals
@@ -119,7 +116,7 @@ def default_output(now: float | None = None) -> str:
     return str(Path('bags') / time.strftime('rosbag2_%Y_%m_%d-%H_%M_%S', time.localtime(now)))
 
 
-class BagRecorder(Node):
+class BagRecorder(RunnableNode):
     """The recorder node; :meth:`run` records until stopped."""
 
     def __init__(self, node_name: str = NODE_NAME, **kwargs):
@@ -163,7 +160,8 @@ class BagRecorder(Node):
         except BagError as exc:
             raise StartupError(str(exc)) from None
         self.get_logger().info(
-            f'recording to {self.bag.path} ({"topics " + ", ".join(sorted(self._requested)) if self._requested else "all topics"}; '
+            f'recording to {self.bag.path} '
+            f'({"topics " + ", ".join(sorted(self._requested)) if self._requested else "all topics"}; '
             f'compression {values["compression"]}, flush every {values["flush_interval"]:g} s)')
         for name, type_name in initial:
             self._subscribe(name, type_name)
@@ -324,7 +322,11 @@ class BagRecorder(Node):
         self.finish()
 
     def request_stop(self) -> None:
+        super().request_stop()
         self._stop_requested = True
+
+    def close(self) -> None:
+        self.finish()
 
     def finish(self) -> str:
         """Drain what is still arriving, close the bag (metadata.yaml); idempotent."""
@@ -394,60 +396,19 @@ def overrides_from_cli(args: argparse.Namespace) -> list[Parameter]:
     return out
 
 
-class _Stopper:
-    """SIGINT / SIGTERM: ask the loop to stop (it finalises the bag)."""
-
-    def __init__(self):
-        self.node: BagRecorder | None = None
-        self.signalled = False
-
-    def __call__(self, signum, frame) -> None:
-        self.signalled = True
-        if self.node is not None:
-            self.node.request_stop()
+def _record(node: BagRecorder, executor: SingleThreadedExecutor) -> None:
+    """The recorder's work: record until a signal or ~/stop; a write failure is exit 1."""
+    try:
+        node.run(executor)
+    except OSError as exc:       # disk full, file system gone, ...
+        raise RuntimeError(f'writing the bag failed: {exc}') from None
+    if not node.stop_event.is_set():
+        _serve_for(executor, 0.3)   # stopped by ~/stop: let its answer reach the client
 
 
 def main(args: list[str] | None = None) -> int:
-    argv = list(sys.argv if args is None else args)
-    cli = build_parser().parse_args(remove_ros_args(argv)[1:])
-    ensure_ament_prefix()
-    stopper = _Stopper()
-    previous = {s: signal.signal(s, stopper) for s in (signal.SIGINT, signal.SIGTERM)}
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    node = executor = None
-    rc = 0
-    try:
-        node = BagRecorder(parameter_overrides=overrides_from_cli(cli))
-        stopper.node = node
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        if not stopper.signalled:
-            node.run(executor)
-        if node._stop_service is not None and not stopper.signalled:
-            _serve_for(executor, 0.3)   # let the ~/stop answer reach its client
-    except (StartupError, BagError, ValueError) as exc:
-        print(f'{NODE_NAME}: error: {exc}', file=sys.stderr)
-        rc = 2
-    except OSError as exc:       # disk full, file system gone, ...
-        print(f'{NODE_NAME}: error: writing the bag failed: {exc}', file=sys.stderr)
-        rc = 1
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        try:
-            if node is not None:
-                node.finish()
-                node.destroy_node()
-            if executor is not None:
-                executor.shutdown(timeout_sec=1.0)
-        except Exception as exc:  # noqa: BLE001 - never a traceback on the way out
-            print(f'{NODE_NAME}: error while closing: {exc}', file=sys.stderr)
-            rc = rc or 1
-        finally:
-            rclpy.try_shutdown()
-            for sig, handler in previous.items():
-                signal.signal(sig, handler)
-    return rc
+    return run_node(NODE_NAME, lambda cli: BagRecorder(parameter_overrides=overrides_from_cli(cli)), args,
+                    parse=build_parser().parse_args, work=_record, num_threads=1)
 
 
 def _serve_for(executor: SingleThreadedExecutor, seconds: float) -> None:

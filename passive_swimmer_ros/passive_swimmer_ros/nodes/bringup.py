@@ -25,7 +25,7 @@ import time
 from datetime import datetime
 from pathlib import Path
 
-from passive_swimmer_ros.nodes.common import ros_environment
+from passive_swimmer_ros.nodes.environment import ros_environment
 
 OBJECTIVES = {'speed': 'optimize_speed', 'efficiency': 'optimize_efficiency',
               'fully-actuated': 'optimize_fully_actuated'}
@@ -251,7 +251,7 @@ class Bringup:
         from std_msgs.msg import String
         from std_srvs.srv import Trigger
 
-        from passive_swimmer_ros.nodes.common import LATCHED_QOS, STREAM_QOS
+        from passive_swimmer_ros.nodes.qos import LATCHED_QOS, STREAM_QOS
         a = self.args
         t_start = time.monotonic()
         self.start_children()

@@ -12,32 +12,35 @@ Results, latched (RELIABLE, TRANSIENT_LOCAL, depth 1), replaced after each succe
                           the first), positions, velocities, time_from_start
   ~/fourier_coefficients  std_msgs/Float64MultiArray, a 2 x (2n+2) matrix: row = joint
                           (alpha1, alpha2), columns = period, c0, c1, s1, ..., cn, sn
-  ~/summary               diagnostic_msgs/DiagnosticStatus: level OK / ERROR, message, and a
-                          key/value for every reported figure (also published after a failure)
+  ~/summary               diagnostic_msgs/DiagnosticStatus: level OK / WARN / ERROR, message, and a
+                          key/value for every reported figure (also published after a failure);
+                          a run stopped by max_iterations publishes its best gait with level WARN,
+                          ``converged`` false, and the service answers success=false
 Progress: ~/progress std_msgs/String, one JSON object per optimizer iteration:
   {"objective", "iteration", "value", "message", "elapsed"}.
 """
 from __future__ import annotations
 
-import json
-import math
 import sys
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 
+import numpy as np
 from builtin_interfaces.msg import Duration
-from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from passive_swimmer_ros.nodes.common import (LATCHED_QOS, MODEL_PARAMS, STREAM_QOS, ParameterSet,
-                                              ParamSpec, format_parameters, model_error, model_from,
-                                              run_node)
-from passive_swimmer_ros.parameters import OPTIMIZER_PARAMS
+from passive_swimmer_ros.codec import dumps
+from passive_swimmer_ros.nodes.diagnostics import ERROR, OK, WARN, status_message
+from passive_swimmer_ros.nodes.qos import LATCHED_QOS, SERVICE_QOS, STREAM_QOS
+from passive_swimmer_ros.nodes.ros_parameters import ParameterSet, format_parameters
+from passive_swimmer_ros.nodes.runner import RunnableNode, run_node
+from passive_swimmer_ros.optimize import optimize_gait
+from passive_swimmer_ros.parameters import OPTIMIZER_PARAMS, model_error, model_from
 
 NODE_NAME = 'gait_optimizer'
 
@@ -61,36 +64,24 @@ def _duration(t: float) -> Duration:
     return Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
-def _flatten(d: dict, prefix: str = '') -> dict:
+def _flatten(d: dict) -> dict:
+    """Nested figures one level flat (a nested key keeps its name unless it clashes)."""
     out = {}
     for k, v in d.items():
         if isinstance(v, dict):
             for kk, vv in _flatten(v).items():
-                key = kk if (kk not in d and kk not in out) else f'{k}.{kk}'
-                out[prefix + key] = vv
+                out[kk if (kk not in d and kk not in out) else f'{k}.{kk}'] = vv
         else:
-            out[prefix + k] = v
+            out[k] = v
     return out
 
 
-def _kv_value(v) -> str:
-    if hasattr(v, 'item') and getattr(v, 'ndim', 1) == 0:   # numpy scalar
-        v = v.item()
-    if isinstance(v, bool):
-        return 'true' if v else 'false'
-    if isinstance(v, float):
-        return repr(v)
-    if isinstance(v, str):
-        return v
-    try:
-        return json.dumps(v, default=lambda o: o.tolist() if hasattr(o, 'tolist') else str(o))
-    except (TypeError, ValueError):
-        return str(v)
+def _article(word: str) -> str:
+    return ('an ' if word[:1] in 'aeiou' else 'a ') + word
 
 
 def trajectory_message(joint_names, t, r, r_dot, period, stamp) -> JointTrajectory:
     """One period as a JointTrajectory; the endpoint t = T (= first point) is always included."""
-    import numpy as np
     t = np.asarray(t, float)
     r = np.asarray(r, float)
     r_dot = np.asarray(r_dot, float)
@@ -135,13 +126,12 @@ def optimizer_params_error(values: dict) -> str | None:
     return model_error(values)
 
 
-class GaitOptimizerNode(Node):
+class GaitOptimizerNode(RunnableNode):
     def __init__(self, node_name: str = NODE_NAME, **kwargs):
         super().__init__(node_name, **kwargs)
         self.params = ParameterSet(self, OPTIMIZER_PARAMS, cross_check=optimizer_params_error)
         self._services_group = ReentrantCallbackGroup()
         self._lock = threading.Lock()
-        self._stop = threading.Event()
         self._busy: dict = {}
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix='optimizer')
         self.pub_gait = self.create_publisher(JointTrajectory, '~/optimal_gait', LATCHED_QOS)
@@ -151,7 +141,7 @@ class GaitOptimizerNode(Node):
         self._trigger_services = []  # (not self._services: that is rclpy.Node's own list)
         for srv, objective in OBJECTIVES.items():
             self._trigger_services.append(self.create_service(
-                Trigger, '~/' + srv, self._make_callback(objective),
+                Trigger, '~/' + srv, self._make_callback(objective), qos_profile=SERVICE_QOS,
                 callback_group=self._services_group))
         self.get_logger().info(
             f'ready: services {", ".join("~/" + s for s in OBJECTIVES)}; swimmer '
@@ -168,7 +158,7 @@ class GaitOptimizerNode(Node):
             b = dict(self._busy)
             elapsed = time.monotonic() - b.get('start', time.monotonic())
             response.success = False
-            response.message = (f"busy: a {b.get('objective', '?')} optimization has been running for "
+            response.message = (f"busy: {_article(b.get('objective', 'previous'))} optimization has been running for "
                                 f"{elapsed:.1f} s (iteration {b.get('iteration', 0)}); this request was "
                                 f"not queued - call again when it has finished (~/summary updates)")
             self.get_logger().warning(f'{objective} request refused: optimizer busy')
@@ -206,7 +196,7 @@ class GaitOptimizerNode(Node):
             payload = {'objective': objective, 'iteration': int(it), 'value': float(value),
                        'message': str(message), 'elapsed': round(time.monotonic() - start, 4)}
             try:
-                self.pub_progress.publish(String(data=json.dumps(payload)))
+                self.pub_progress.publish(String(data=dumps(payload)))
             except Exception:  # noqa: BLE001 - context shutting down
                 pass
         return progress
@@ -215,16 +205,10 @@ class GaitOptimizerNode(Node):
         """Worker thread: run the optimizer, publish the results; never raises."""
         start = time.monotonic()
         try:
-            from passive_swimmer_ros.optimize import optimize_gait
-        except ImportError as exc:
-            msg = f'optimizer unavailable: {exc}'
-            self._publish_failure(objective, params, msg)
-            return False, msg
-        try:
             res = optimize_gait(sw, objective=objective, fourier_order=params['fourier_order'],
                                 joint_limit=params['joint_limit'], frame=params['frame'],
                                 waypoints=params['waypoints'], max_iterations=params['max_iterations'],
-                                progress=self._progress(objective, start), should_stop=self._stop.is_set)
+                                progress=self._progress(objective, start), should_stop=self.stop_event.is_set)
         except ValueError as exc:
             msg = f'refused: {exc}'
             self._publish_failure(objective, params, msg)
@@ -234,70 +218,54 @@ class GaitOptimizerNode(Node):
             msg = f'optimizer error: {type(exc).__name__}: {exc}'
             self._publish_failure(objective, params, msg)
             return False, msg
-        if self._stop.is_set():
+        if self.stop_event.is_set():
             return False, 'cancelled: node shutting down'
-        summary = str(res.message)
         if not res.success:
-            self._publish_summary(objective, params, res, f'failed: {res.message}', ok=False)
+            self._publish_summary(objective, params, res, f'failed: {res.message}', ERROR)
             return False, f'failed: {res.message}'
-        try:
-            self._publish_result(objective, params, res, summary)
-        except Exception as exc:  # noqa: BLE001
-            self.get_logger().error(f'could not publish the result: {type(exc).__name__}: {exc}')
-            return False, f'optimization succeeded but publishing failed: {exc}'
-        return True, summary
+        level = OK if res.converged else WARN
+        message = res.message if res.converged else f'not converged: {res.message}'
+        self._publish_result(objective, params, res, message, level)
+        if not res.converged:
+            return False, (f'{message}; the best gait found is published (~/summary level WARN, '
+                           f'converged false): raise max_iterations for an optimum')
+        return True, message
 
     # ---------------------------------------------------------------- publishing
-    def _publish_result(self, objective, params, res, message):
+    def _publish_result(self, objective, params, res, message, level):
         stamp = self.get_clock().now().to_msg()
-        joint_names = list(getattr(res.evaluation.swimmer, 'joint_names', ('alpha1', 'alpha2'))) \
-            if getattr(res, 'evaluation', None) is not None else ['alpha1', 'alpha2']
+        joint_names = list(res.evaluation.swimmer.joint_names)
         t, r, r_dot = res.sample(params['waypoints'])
         self.pub_gait.publish(trajectory_message(joint_names, t, r, r_dot, float(res.period), stamp))
         self.pub_coeffs.publish(coefficients_message(res.alpha1_coefficients, res.alpha2_coefficients,
                                                      res.period, joint_names))
-        self._publish_summary(objective, params, res, message, ok=True)
+        self._publish_summary(objective, params, res, message, level)
 
-    def _figures(self, res) -> dict:
-        figures = {}
-        ev = getattr(res, 'evaluation', None)
-        if ev is not None and hasattr(ev, 'to_dict'):
-            figures.update(ev.to_dict())
-        if hasattr(res, 'to_dict'):
-            figures.update(_flatten(res.to_dict()))
-        for k in ('iterations', 'evaluations', 'wall_time', 'success', 'message', 'period'):
-            if hasattr(res, k) and k not in figures:
-                figures[k] = getattr(res, k)
-        return figures
-
-    def _publish_summary(self, objective, params, res, message, ok: bool):
+    def _publish_summary(self, objective, params, res, message, level):
+        """~/summary: the run's figures (codec.OPTIMIZER_SUMMARY_KEYS), then the parameters."""
         values = {'objective': objective}
         if res is not None:
-            values.update(self._figures(res))
+            values.update(_flatten(res.to_dict()))
+            values['period'] = res.period
+            values['alpha1_coefficients'] = res.alpha1_coefficients
+            values['alpha2_coefficients'] = res.alpha2_coefficients
         for k, v in params.items():
             values.setdefault(k, v)
-        status = DiagnosticStatus()
-        status.level = DiagnosticStatus.OK if ok else DiagnosticStatus.ERROR
-        status.name = self.get_fully_qualified_name()
-        status.message = message
-        status.hardware_id = str(params.get('swimmer', ''))
-        status.values = [KeyValue(key=str(k), value=_kv_value(v)) for k, v in values.items()]
-        self.pub_summary.publish(status)
+        values = {k: v for k, v in values.items() if v is not None}
+        self.pub_summary.publish(status_message(self.get_fully_qualified_name(), str(params['swimmer']),
+                                                level, message, values))
 
     def _publish_failure(self, objective, params, message):
-        try:
-            self._publish_summary(objective, params, None, message, ok=False)
-        except Exception:  # noqa: BLE001
-            pass
+        self._publish_summary(objective, params, None, message, ERROR)
 
     # ---------------------------------------------------------------- shutdown
     def close(self):
-        self._stop.set()
+        self.stop_event.set()
         self._pool.shutdown(wait=True, cancel_futures=True)
 
 
 def main(args=None) -> int:
-    return run_node(lambda _argv: GaitOptimizerNode(), NODE_NAME, USAGE, args)
+    return run_node(NODE_NAME, lambda _argv: GaitOptimizerNode(), args, usage=USAGE)
 
 
 if __name__ == '__main__':

@@ -1,7 +1,10 @@
 """swimmer_simulator node: a three-link swimmer with a passive elastic joint, following a gait.
 
-Subscribes ``gait`` (trajectory_msgs/JointTrajectory, RELIABLE + TRANSIENT_LOCAL, so the
-optimizer's latched ``~/optimal_gait`` reaches it whenever it starts).  The active joint alpha1
+Subscribes ``gait`` (trajectory_msgs/JointTrajectory) twice: RELIABLE + TRANSIENT_LOCAL, so the
+optimizer's latched ``~/optimal_gait`` reaches it whenever it starts, and RELIABLE + VOLATILE,
+so an ordinary publisher (``ros2 topic pub``, default QoS) is heard too; a gait equal to the
+running one is ignored.  A gait is validated before it is accepted (finite, periodic,
+|alpha1| <= parameters.MAX_JOINT_ANGLE, period in parameters.PERIOD_RANGE).  The active joint alpha1
 follows the gait periodically and smoothly (trigonometric interpolation of uniformly sampled
 gaits, exact for the optimizer's Fourier gaits; a periodic cubic spline otherwise); a gait
 arriving while another runs is blended in over ``transition_time``.
@@ -22,44 +25,47 @@ Publishes (relative names): joint_states (sensor_msgs/JointState, position, velo
 [tau1 actuator torque, tau2 = -k alpha2 spring torque]), pose (geometry_msgs/PoseStamped,
 frame ``world``, the middle link), odom (nav_msgs/Odometry, body twist xi in the middle-link
 frame), markers (visualization_msgs/MarkerArray, the three links), /clock when
-``publish_clock``, and ``~/status`` (latched diagnostic_msgs/DiagnosticStatus: per-cycle
-displacement, speed, power, efficiency, the physics' prediction for the gait).
+``publish_clock`` (no /clock publisher otherwise), and ``~/status`` (latched
+diagnostic_msgs/DiagnosticStatus: per-cycle displacement, speed, power, efficiency, the
+physics' prediction for the gait).  If the integrator fails or exceeds ``integration_budget``
+wall seconds for one output batch, the swim stops: state ``failed``, status ERROR with the
+reason; a new gait or ~/reset starts again from the initial pose.
 """
 from __future__ import annotations
 
-import json
 import math
+import re
 import sys
 import threading
 import time
 from collections import deque
+from dataclasses import dataclass
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory
+from visualization_msgs.msg import MarkerArray
+
+from passive_swimmer_ros.nodes.diagnostics import ERROR, OK, WARN, status_message
+from passive_swimmer_ros.nodes.qos import INPUT_QOS, LATCHED_QOS, STREAM_QOS
+from passive_swimmer_ros.nodes.ros_parameters import ParameterSet, format_parameters
+from passive_swimmer_ros.nodes.runner import RunnableNode, run_node
+from passive_swimmer_ros.nodes.sim_output import SimOutput
+from passive_swimmer_ros.parameters import MODEL_PARAMS, ParamSpec, model_error, model_from
+from passive_swimmer_ros.physics import evaluate_gait, make_frame
+from passive_swimmer_ros.physics.frames import FRAMES
+from passive_swimmer_ros.physics.reconstruction import se2_between, se2_compose
+from passive_swimmer_ros.physics.drive import Drive, Gait, GaitError, gait_from_samples
+from passive_swimmer_ros.physics.simulation import IntegrationError, SwimmerSim
 
 NODE_NAME = 'swimmer_simulator'
-
-from passive_swimmer_ros.physics.simulation import (  # noqa: E402  (ROS-free integration core)
-    Drive, Gait, GaitError, SwimmerSim, gait_from_message, se2_between, se2_compose)
-
-
-# ============================================================================================
-# ROS node
-# ============================================================================================
-
-from diagnostic_msgs.msg import DiagnosticStatus, KeyValue  # noqa: E402
-from geometry_msgs.msg import PoseStamped  # noqa: E402
-from nav_msgs.msg import Odometry  # noqa: E402
-from rclpy.callback_groups import ReentrantCallbackGroup  # noqa: E402
-from rclpy.node import Node  # noqa: E402
-from rosgraph_msgs.msg import Clock  # noqa: E402
-from sensor_msgs.msg import JointState  # noqa: E402
-from std_srvs.srv import Trigger  # noqa: E402
-from trajectory_msgs.msg import JointTrajectory  # noqa: E402
-from visualization_msgs.msg import Marker, MarkerArray  # noqa: E402
-
-from passive_swimmer_ros.nodes.common import (LATCHED_QOS, MODEL_PARAMS, STREAM_QOS,  # noqa: E402
-                                              CdrBatch, ParameterSet, ParamSpec, format_parameters,
-                                              model_error, model_from, run_node, stamp_parts)
+FRAME_ID = re.compile(r'^[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*$')
 
 SIM_PARAMS = MODEL_PARAMS + (
     ParamSpec('rate', 100.0, 'Output rate of joint_states, pose, odom (and /clock) in simulated '
@@ -83,14 +89,76 @@ SIM_PARAMS = MODEL_PARAMS + (
               'current gait; 0 = run forever.  A new gait or ~/reset restarts.', 'int', lo=0, hi=10 ** 9),
     ParamSpec('frame', 'com-mean', 'Body frame of the per-cycle displacement and speed in '
               '~/status (compare with the optimizer in the same frame).', 'string',
-              choices=('middle', 'com-mean', 'min-perturbation')),
+              choices=FRAMES),
     ParamSpec('integrator', 'collocation', 'collocation (adaptive Chebyshev collocation, fast) or '
               'dop853 (scipy solve_ivp, slow reference).', 'string', choices=('collocation', 'dop853')),
     ParamSpec('tolerance', 1e-9, 'Integration error tolerance (rad; position per body length).',
               'double', lo=1e-13, hi=1e-3),
+    ParamSpec('integration_budget', 10.0, 'Wall seconds the integrator may spend on one output batch; '
+              'beyond it the swim stops with status ERROR.', 'double', lo=0.0, hi=3600.0, lo_open=True),
     ParamSpec('world_frame', 'world', 'frame_id of pose, odom and markers.', 'string'),
     ParamSpec('body_frame', 'middle_link', 'child_frame_id of odom (the middle link).', 'string'),
 )
+
+
+def divisor_steps(rate: float, sub_rate: float, name: str) -> tuple[int, str | None]:
+    """Output steps between two messages of a topic at ``sub_rate`` (0: every step / none)."""
+    if sub_rate <= 0:
+        return 0, None
+    every = rate / sub_rate
+    steps = int(round(every))
+    if steps < 1 or abs(every - steps) > 1e-9 * every:
+        return 0, (f'{name} {sub_rate:g} Hz must divide rate {rate:g} Hz (rate / {name} = {every:.6g} is not '
+                   f'a whole number >= 1)')
+    return steps, None
+
+
+def simulator_params_error(values: dict) -> str | None:
+    """Cross-parameter checks: rates that divide ``rate``, frame names, the swimmer model."""
+    for name in ('pose_rate', 'marker_rate'):
+        _, err = divisor_steps(values['rate'], values[name], name)
+        if err:
+            return err
+    for name in ('world_frame', 'body_frame'):
+        if not FRAME_ID.match(values[name]):
+            return (f'{name} must be a frame name (letters, digits, _ and / between names, no leading '
+                    f'/ or spaces; got {values[name]!r})')
+    if values['world_frame'] == values['body_frame']:
+        return f"world_frame and body_frame must differ (both {values['world_frame']!r})"
+    return model_error(values)
+
+
+def gait_from_message(msg: JointTrajectory) -> Gait:
+    """The drive of a trajectory_msgs/JointTrajectory (raises GaitError with a reason)."""
+    times = [p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in msg.points]
+    return gait_from_samples(msg.joint_names, times, [p.positions for p in msg.points])
+
+
+# Requests from the callbacks to the loop thread (which owns the simulation state)
+@dataclass(frozen=True)
+class NewGait:
+    gait: Gait
+
+
+@dataclass(frozen=True)
+class PredictionReady:
+    gait: Gait
+    prediction: dict
+
+
+@dataclass(frozen=True)
+class GaitRejected:
+    reason: str
+
+
+@dataclass(frozen=True)
+class Reset:
+    pass
+
+
+@dataclass(frozen=True)
+class ParamsChanged:
+    changed: dict
 
 USAGE = f"""usage: swimmer_simulator [--ros-args -p NAME:=VALUE ... --params-file FILE -r gait:=TOPIC]
 
@@ -101,58 +169,20 @@ Service ~/reset (std_srvs/Trigger): back to the initial pose and shape, restart 
 Parameters:
 {format_parameters(SIM_PARAMS)}"""
 
-LINK_COLORS = ((0.20, 0.45, 0.90), (0.55, 0.55, 0.55), (0.95, 0.55, 0.10))  # driven, middle, passive
-LINK_WIDTH = 0.02
-
-
-def _raw_publish(publisher):
-    """publisher.publish for serialized bytes without the per-call Python checks of rclpy.
-
-    rclpy's Publisher.publish(bytes) ends in the pybind11 ``publish_raw``; calling it directly
-    halves the cost per message (the simulator publishes ~300 messages per simulated second).
-    The loop thread that uses it is joined before the publishers are destroyed.  Falls back to
-    the public method if this rclpy version is laid out differently.
-    """
-    inner = getattr(publisher, '_Publisher__publisher', None)
-    fn = getattr(inner, 'publish_raw', None)
-    return fn if callable(fn) else publisher.publish
-
-
-def _yaw_quat(theta):
-    return np.sin(np.asarray(theta) / 2), np.cos(np.asarray(theta) / 2)
-
-
-def _kv(k, v) -> KeyValue:
-    if isinstance(v, float):
-        s = repr(v)
-    elif isinstance(v, (list, tuple, np.ndarray)):
-        s = json.dumps([float(x) for x in np.ravel(v)])
-    else:
-        s = str(v)
-    return KeyValue(key=k, value=s)
-
-
-class SwimmerSimulatorNode(Node):
+class SwimmerSimulatorNode(RunnableNode):
     def __init__(self, node_name: str = NODE_NAME, **kwargs):
         super().__init__(node_name, **kwargs)
-        self.params = ParameterSet(self, SIM_PARAMS, cross_check=model_error, on_change=self._on_change)
+        self.params = ParameterSet(self, SIM_PARAMS, cross_check=simulator_params_error,
+                                   on_change=self._on_change)
         p = self.params.values
         self.sw = model_from(p)
         self._lock = threading.Lock()
         self._requests: deque = deque()
         self._wake = threading.Event()
-        self._stop = threading.Event()
-        group = ReentrantCallbackGroup()
-        self.pub_js = self.create_publisher(JointState, 'joint_states', STREAM_QOS)
-        self.pub_pose = self.create_publisher(PoseStamped, 'pose', STREAM_QOS)
-        self.pub_odom = self.create_publisher(Odometry, 'odom', STREAM_QOS)
-        self.pub_markers = self.create_publisher(MarkerArray, 'markers', STREAM_QOS)
-        self.pub_clock = self.create_publisher(Clock, '/clock', STREAM_QOS)
-        self.pub_status = self.create_publisher(DiagnosticStatus, '~/status', LATCHED_QOS)
-        self.sub_gait = self.create_subscription(JointTrajectory, 'gait', self._on_gait, LATCHED_QOS,
-                                                 callback_group=group)
-        self.srv_reset = self.create_service(Trigger, '~/reset', self._on_reset, callback_group=group)
-        self._build_templates()
+        # gait de-duplication (callback threads): the last accepted message's drive
+        self._gait_lock = threading.Lock()
+        self._last_gait: Gait | None = None
+        self._last_message: tuple | None = None
         # simulation state (owned by the loop thread)
         self.sim: SwimmerSim | None = None
         self.gait: Gait | None = None
@@ -161,15 +191,36 @@ class SwimmerSimulatorNode(Node):
         self.cycle: dict = {}
         self.state = 'waiting'
         self.last_reason = ''
-        self.origin_ns = 0
-        self.t_last = None           # time of the last published output
+        self.origin_ns: int | None = 0
+        self.t_last: float | None = None   # time of the last published output
+        self.t_finish: float | None = None
         self.k_next = 0              # next output index on the grid t_k = grid_t0 + k / rate
         self.grid_t0 = 0.0
         self.anchor = None           # (sim time, wall monotonic) for real-time pacing
         self.published = 0
-        self.wall_start = None
+        self.wall_start: float | None = None
         self.sim_start = 0.0
         self._warned_clock = False
+        self._frame_key = None
+        self._frame_obj = None
+        self._frame_warned = False
+        self._last_cycle_log = 0.0
+        self._last_status = 0.0
+        self._status_seq = 0
+        self._rtf_mark: tuple[float, float] | None = None
+        group = ReentrantCallbackGroup()
+        self.pub_js = self.create_publisher(JointState, 'joint_states', STREAM_QOS)
+        self.pub_pose = self.create_publisher(PoseStamped, 'pose', STREAM_QOS)
+        self.pub_odom = self.create_publisher(Odometry, 'odom', STREAM_QOS)
+        self.pub_markers = self.create_publisher(MarkerArray, 'markers', STREAM_QOS)
+        self.pub_clock = self.create_publisher(Clock, '/clock', STREAM_QOS) if p['publish_clock'] else None
+        self.pub_status = self.create_publisher(DiagnosticStatus, '~/status', LATCHED_QOS)
+        self.sub_gait = self.create_subscription(JointTrajectory, 'gait', self._on_gait, LATCHED_QOS,
+                                                 callback_group=group)
+        self.sub_gait_volatile = self.create_subscription(JointTrajectory, 'gait', self._on_gait, INPUT_QOS,
+                                                          callback_group=group)
+        self.srv_reset = self.create_service(Trigger, '~/reset', self._on_reset, callback_group=group)
+        self.output = SimOutput(self.sw, p['world_frame'], p['body_frame'])
         self._thread = threading.Thread(target=self._loop_guarded, name='simulation', daemon=True)
         self._thread.start()
         self.get_logger().info(f"waiting for a gait on {self.sub_gait.topic_name} "
@@ -177,78 +228,41 @@ class SwimmerSimulatorNode(Node):
                                f"real_time_factor {p['real_time_factor']:g})")
         self._publish_status()
 
-    # ------------------------------------------------------------------ templates
-    def _build_templates(self):
-        p = self.params.values
-        names = list(self.sw.joint_names)
-        js = JointState()
-        js.name = names
-        js.position = [0.0, 0.0]
-        js.velocity = [0.0, 0.0]
-        js.effort = [0.0, 0.0]
-        slots = {'sec': ('header.stamp.sec', 'i4'), 'nsec': ('header.stamp.nanosec', 'u4')}
-        for i in range(2):
-            slots[f'p{i}'] = (f'position[{i}]', 'f8')
-            slots[f'v{i}'] = (f'velocity[{i}]', 'f8')
-            slots[f'e{i}'] = (f'effort[{i}]', 'f8')
-        self.cdr_js = CdrBatch(js, slots)
-        ps = PoseStamped()
-        ps.header.frame_id = p['world_frame']
-        self.cdr_pose = CdrBatch(ps, {'sec': ('header.stamp.sec', 'i4'), 'nsec': ('header.stamp.nanosec', 'u4'),
-                                      'x': ('pose.position.x', 'f8'), 'y': ('pose.position.y', 'f8'),
-                                      'qz': ('pose.orientation.z', 'f8'), 'qw': ('pose.orientation.w', 'f8')})
-        od = Odometry()
-        od.header.frame_id = p['world_frame']
-        od.child_frame_id = p['body_frame']
-        self.cdr_odom = CdrBatch(od, {'sec': ('header.stamp.sec', 'i4'), 'nsec': ('header.stamp.nanosec', 'u4'),
-                                      'x': ('pose.pose.position.x', 'f8'), 'y': ('pose.pose.position.y', 'f8'),
-                                      'qz': ('pose.pose.orientation.z', 'f8'),
-                                      'qw': ('pose.pose.orientation.w', 'f8'),
-                                      'vx': ('twist.twist.linear.x', 'f8'), 'vy': ('twist.twist.linear.y', 'f8'),
-                                      'wz': ('twist.twist.angular.z', 'f8')})
-        self.cdr_clock = CdrBatch(Clock(), {'sec': ('clock.sec', 'i4'), 'nsec': ('clock.nanosec', 'u4')})
-        ma = MarkerArray()
-        mslots = {}
-        for i, length in enumerate(self.sw.link_lengths):
-            m = Marker()
-            m.header.frame_id = p['world_frame']
-            m.ns = 'links'
-            m.id = i
-            m.type = Marker.CUBE
-            m.action = Marker.ADD
-            m.scale.x, m.scale.y, m.scale.z = float(length), LINK_WIDTH, LINK_WIDTH
-            m.color.r, m.color.g, m.color.b = LINK_COLORS[i]
-            m.color.a = 1.0
-            ma.markers.append(m)
-            for key, path in (('sec', 'header.stamp.sec'), ('nsec', 'header.stamp.nanosec')):
-                mslots[f'{key}{i}'] = (f'markers[{i}].{path}', 'i4' if key == 'sec' else 'u4')
-            for key, path in (('x', 'pose.position.x'), ('y', 'pose.position.y'),
-                              ('qz', 'pose.orientation.z'), ('qw', 'pose.orientation.w')):
-                mslots[f'{key}{i}'] = (f'markers[{i}].{path}', 'f8')
-        self.cdr_markers = CdrBatch(ma, mslots)
+    def _output_publishers(self) -> dict:
+        return {'js': self.pub_js, 'pose': self.pub_pose, 'odom': self.pub_odom, 'markers': self.pub_markers,
+                'clock': self.pub_clock}
 
     # ------------------------------------------------------------------ callbacks
     def _on_gait(self, msg: JointTrajectory):
-        try:
-            gait = gait_from_message(msg)
-        except GaitError as exc:
-            self.get_logger().error(f'gait rejected: {exc}; keeping the previous gait')
-            self._request('rejected', str(exc))
-            return
-        if self.gait is not None and gait.period == self.gait.period and \
-                np.array_equal(gait.positions, self.gait.positions):
-            self.get_logger().info('same gait received again: ignored')
-            return
+        # Both subscriptions deliver a latched publisher's message: the second copy is ignored.
+        key = (tuple(msg.joint_names),
+               tuple((p.time_from_start.sec, p.time_from_start.nanosec, tuple(p.positions)) for p in msg.points))
+        with self._gait_lock:
+            if key == self._last_message:
+                return
+            self._last_message = key
+            running = self._last_gait
+            try:
+                gait = gait_from_message(msg)
+            except GaitError as exc:
+                keep = '; keeping the previous gait' if running is not None else '; still waiting for a gait'
+                self.get_logger().error(f'gait rejected: {exc}{keep}')
+                self._request(GaitRejected(str(exc)))
+                return
+            if running is not None and gait.period == running.period and \
+                    np.array_equal(gait.positions, running.positions):
+                self.get_logger().info('same gait received again: ignored')
+                return
+            self._last_gait = gait
         if gait.ignored:
             self.get_logger().info(f"gait joints {gait.ignored} ignored: the passive joint follows its "
                                    f"own dynamics")
-        self._request('gait', gait)
-        self._request('prediction', (gait, self._predict(gait)))
+        self._request(NewGait(gait))
+        self._request(PredictionReady(gait, self._predict(gait)))
 
     def _predict(self, gait: Gait) -> dict:
         """The physics' exact limit-cycle figures for this gait (frame of ~/status)."""
         try:
-            from passive_swimmer_ros.physics import evaluate_gait
             with self._lock:
                 sw, frame = self.sw, self.params.values['frame']
             ev = evaluate_gait(sw, gait.coefficients, gait.period, frame=frame)
@@ -262,35 +276,43 @@ class SwimmerSimulatorNode(Node):
             return {}
 
     def _on_reset(self, request, response):
-        self._request('reset', None)
+        self._request(Reset())
         response.success = True
         response.message = ('reset: back to the initial pose and shape' +
                             ('; the gait restarts' if self.gait is not None else '; waiting for a gait'))
         return response
 
     def _on_change(self, changed: dict):
-        self._request('params', dict(changed))
+        self._request(ParamsChanged(dict(changed)))
 
-    def _request(self, kind, payload):
-        self._requests.append((kind, payload))
+    def _request(self, request):
+        self._requests.append(request)
         self._wake.set()
 
     # ------------------------------------------------------------------ loop thread
     def _loop_guarded(self):
-        try:
-            self._loop()
-        except Exception as exc:  # noqa: BLE001
-            if self._stop.is_set() or not self.context.ok():
-                return           # Ctrl-C / shutdown: rclpy invalidated the context under us
-            else:
-                import traceback
-                self.get_logger().fatal(f'simulation loop failed: {exc}\n{traceback.format_exc()}')
-                self.state = 'failed'
-                self.last_reason = f'simulation failed: {exc}'
-                self._publish_status(level=DiagnosticStatus.ERROR)
+        while not self.stop_event.is_set():
+            try:
+                self._loop()
+            except IntegrationError as exc:
+                if self.stop_event.is_set():
+                    return
+                self._fail(str(exc))
+            except Exception as exc:  # noqa: BLE001 - reported on ~/status; the node keeps serving
+                if self.stop_event.is_set() or not self.context.ok():
+                    return           # shutdown: rclpy invalidated the context under us
+                self._fail(f'{type(exc).__name__}: {exc}')
+
+    def _fail(self, reason: str):
+        """The swim stops; a new gait or ~/reset starts again from the initial pose."""
+        self.get_logger().error(f'simulation failed: {reason}; swim stopped (send a gait or call ~/reset)')
+        self.state = 'failed'
+        self.last_reason = f'simulation failed: {reason}'
+        self.sim = None
+        self._publish_status(level=ERROR)
 
     def _loop(self):
-        while not self._stop.is_set():
+        while not self.stop_event.is_set():
             self._handle_requests()
             if self.state != 'running':
                 self._wake.wait(0.2)
@@ -302,17 +324,21 @@ class SwimmerSimulatorNode(Node):
                 self._wake.clear()
                 continue
             out = self.sim.outputs(times)
-            batch = self._serialize(out)
+            p = self.params.values
+            pose_every = divisor_steps(p['rate'], p['pose_rate'], 'pose_rate')[0] or 1
+            marker_every = divisor_steps(p['rate'], p['marker_rate'], 'marker_rate')[0]
+            rows = self.output.serialize(out, self._stamps(times), self.k_next, pose_every, marker_every,
+                                         self.pub_clock is not None)
             if due is not None:
                 delay = due - time.monotonic()
                 if delay > 0 and self._wake.wait(delay):
                     self._wake.clear()
-                    if self._requests or self._stop.is_set():
+                    if self._requests or self.stop_event.is_set():
                         continue          # re-plan with the request applied (batch discarded)
                     delay = due - time.monotonic()
                     if delay > 0:
                         time.sleep(delay)
-            self._publish(batch)
+            self.published += self.output.publish(rows, self._output_publishers())
             self.t_last = float(times[-1])
             self.k_next += len(times)
             self._cycles(self.t_last)
@@ -360,96 +386,26 @@ class SwimmerSimulatorNode(Node):
         use_sim = self.get_parameter('use_sim_time').value if self.has_parameter('use_sim_time') else False
         return bool(use_sim) and not self.params.values['publish_clock']
 
-    def _stamps(self, times):
-        return stamp_parts(self.origin_ns + np.round(np.asarray(times) * 1e9).astype(np.int64))
-
-    def _serialize(self, out):
-        n = out['t'].size
-        sec, nsec = self._stamps(out['t'])
-        a, ad, tau = out['alpha'], out['alpha_dot'], out['tau']
-        js = self.cdr_js.fill(n, sec=sec, nsec=nsec, p0=a[:, 0], p1=a[:, 1], v0=ad[:, 0], v1=ad[:, 1],
-                              e0=tau[:, 0], e1=tau[:, 1])
-        prate = self.params.values['pose_rate']
-        every = max(1, int(round(self.params.values['rate'] / prate))) if prate > 0 else 1
-        pidx = np.nonzero((self.k_next + np.arange(n)) % every == 0)[0] if every > 1 else np.arange(n)
-        x, y, th = out['pose'][pidx, 0], out['pose'][pidx, 1], out['pose'][pidx, 2]
-        qz, qw = _yaw_quat(th)
-        m = pidx.size
-        pose = self.cdr_pose.fill(m, sec=sec[pidx], nsec=nsec[pidx], x=x, y=y, qz=qz, qw=qw)
-        xi = out['xi'][pidx]
-        odom = self.cdr_odom.fill(m, sec=sec[pidx], nsec=nsec[pidx], x=x, y=y, qz=qz, qw=qw,
-                                  vx=xi[:, 0], vy=xi[:, 1], wz=xi[:, 2])
-        pose_rows = None if every == 1 else set(pidx.tolist())
-        clock = self.cdr_clock.fill(n, sec=sec, nsec=nsec) if self.params.values['publish_clock'] else None
-        markers = None
-        mrate = self.params.values['marker_rate']
-        if mrate > 0:
-            every = max(1, int(round(self.params.values['rate'] / mrate)))
-            idx = np.nonzero((self.k_next + np.arange(n)) % every == 0)[0]
-            if idx.size:
-                links = self.sw.link_poses(a[idx])                     # (m, 3, 3) middle-link frame
-                g = out['pose'][idx]
-                world = se2_compose(g[:, None, :], links)              # (m, 3 links, 3)
-                vals = {}
-                for i in range(3):
-                    mqz, mqw = _yaw_quat(world[:, i, 2])
-                    vals.update({f'sec{i}': sec[idx], f'nsec{i}': nsec[idx], f'x{i}': world[:, i, 0],
-                                 f'y{i}': world[:, i, 1], f'qz{i}': mqz, f'qw{i}': mqw})
-                markers = (set(idx.tolist()), self.cdr_markers.fill(idx.size, **vals))
-        return n, js, (pose_rows, pose), odom, clock, markers
-
-    def _publish(self, batch):
-        """Publish a batch of serialized rows.  One output step = one row per topic; a batch of
-        several steps (flat out) goes topic by topic, each topic in time order."""
-        n, js, (pose_rows, pose), odom, clock, markers = batch
-        pj, pp, po, pc, pm = (_raw_publish(p) for p in (self.pub_js, self.pub_pose, self.pub_odom,
-                                                          self.pub_clock, self.pub_markers))
-
-        def rows(arr, size):
-            b = arr.tobytes()
-            return [b[i:i + size] for i in range(0, len(b), size)]
-        count = 0
-        if n == 1:
-            if clock is not None:
-                pc(clock.tobytes())
-                count += 1
-            pj(js.tobytes())
-            count += 1
-            if pose.shape[0]:
-                pp(pose.tobytes())
-                po(odom.tobytes())
-                count += 2
-            if markers is not None:
-                pm(markers[1].tobytes())
-                count += 1
-        else:
-            for fn, arr, size in ((pc, clock, self.cdr_clock.size), (pj, js, self.cdr_js.size),
-                                  (pp, pose, self.cdr_pose.size), (po, odom, self.cdr_odom.size),
-                                  (pm, markers[1] if markers is not None else None, self.cdr_markers.size)):
-                if arr is not None and arr.shape[0]:
-                    r = rows(arr, size)
-                    deque(map(fn, r), maxlen=0)
-                    count += len(r)
-        self.published += count
+    def _stamps(self, times) -> np.ndarray:
+        return self.origin_ns + np.round(np.asarray(times) * 1e9).astype(np.int64)
 
     # ------------------------------------------------------------------ requests
     def _handle_requests(self):
         while self._requests:
-            kind, payload = self._requests.popleft()
-            if kind == 'gait':
-                self._start_gait(payload)
-            elif kind == 'prediction':
-                gait, pred = payload
-                if gait is self.gait:
-                    self.prediction = pred
+            req = self._requests.popleft()
+            if isinstance(req, NewGait):
+                self._start_gait(req.gait)
+            elif isinstance(req, PredictionReady):
+                if req.gait is self.gait:
+                    self.prediction = req.prediction
                     self._publish_status()
-            elif kind == 'rejected':
-                self.last_reason = f'gait rejected: {payload}'
-                self._publish_status(level=DiagnosticStatus.WARN)
-            elif kind == 'reset':
+            elif isinstance(req, GaitRejected):
+                self.last_reason = f'gait rejected: {req.reason}'
+                self._publish_status(level=WARN)
+            elif isinstance(req, Reset):
                 self._reset()
-            elif kind == 'params':
-                self._apply_params(payload)
+            elif isinstance(req, ParamsChanged):
+                self._apply_params(req.changed)
 
     def _t_now(self) -> float:
         return self.t_last if self.t_last is not None else 0.0
@@ -457,12 +413,16 @@ class SwimmerSimulatorNode(Node):
     def _new_sim(self):
         p = self.params.values
         return SwimmerSim(self.sw, pose=p['initial_pose'], alpha2=p['initial_shape'][1],
-                          tolerance=p['tolerance'], integrator=p['integrator'])
+                          tolerance=p['tolerance'], integrator=p['integrator'],
+                          budget=p['integration_budget'], should_stop=self.stop_event.is_set)
 
     def _start_gait(self, gait: Gait):
         p = self.params.values
-        first = self.sim is None
+        first = self.sim is None and self.t_last is None
         resumed = self.state != 'running'
+        if self.sim is None and not first:     # after a failure: from the initial state, at t now
+            self.sim = self._new_sim()
+            self.drive = None
         if first:
             self.sim = self._new_sim()
             clock_now = self.get_clock().now().nanoseconds
@@ -499,7 +459,7 @@ class SwimmerSimulatorNode(Node):
         self._publish_status()
 
     def _reset(self):
-        if self.sim is None:
+        if self.sim is None and self.gait is None:
             return
         t0 = self._t_now()
         p = self.params.values
@@ -526,17 +486,23 @@ class SwimmerSimulatorNode(Node):
                 self._begin_cycles(self._t_now()) if self.state == 'running' else None
             if self.gait is not None:
                 self.prediction = self._predict(self.gait)
-            self._build_templates()
+        if (model_keys | {'world_frame', 'body_frame'}) & changed.keys():
+            self.output = SimOutput(self.sw, p['world_frame'], p['body_frame'])
+        if 'publish_clock' in changed:
+            if p['publish_clock'] and self.pub_clock is None:
+                self.pub_clock = self.create_publisher(Clock, '/clock', STREAM_QOS)
+            elif not p['publish_clock'] and self.pub_clock is not None:
+                self.destroy_publisher(self.pub_clock)
+                self.pub_clock = None
         if 'rate' in changed and self.sim is not None:
             self.grid_t0, self.k_next = self._t_now() + 1.0 / p['rate'], 0
         if {'rate', 'real_time_factor'} & changed.keys():
             self.anchor = None
             self.wall_start, self.sim_start = time.monotonic(), self._t_now()
-        if {'world_frame', 'body_frame'} & changed.keys():
-            self._build_templates()
         if self.sim is not None:
             self.sim.tol = p['tolerance']
             self.sim.integrator = p['integrator']
+            self.sim.budget = p['integration_budget']
         if 'max_cycles' in changed and self.state in ('running', 'finished') and self.gait is not None:
             n = p['max_cycles']
             self.t_finish = (self.cycle['t_start'] + n * self.gait.period) if n > 0 else None
@@ -549,17 +515,14 @@ class SwimmerSimulatorNode(Node):
         self._publish_status()
 
     # ------------------------------------------------------------------ cycles
-    t_finish = None
-
     def _frame_pose(self, pose, r):
         key = (self.sw, self.params.values['frame'])
-        if getattr(self, '_frame_key', None) != key:
-            from passive_swimmer_ros.physics import make_frame
+        if self._frame_key != key:
             self._frame_obj, self._frame_key = make_frame(*key), key
         try:
             beta, _ = self._frame_obj.offset(np.asarray(r, float))
         except ValueError as exc:      # e.g. min-perturbation frame outside its grid
-            if not getattr(self, '_frame_warned', False):
+            if not self._frame_warned:
                 self.get_logger().warning(f"frame {key[1]}: {exc}; per-cycle figures use the middle-link frame")
                 self._frame_warned = True
             beta = np.zeros(np.shape(pose))
@@ -603,11 +566,11 @@ class SwimmerSimulatorNode(Node):
             self.cycle['n'] = n
             changed = True
             now = time.monotonic()
-            log = self.get_logger().info if now - getattr(self, '_last_cycle_log', 0.0) > 0.5 or n <= 3 \
+            log = self.get_logger().info if now - self._last_cycle_log > 0.5 or n <= 3 \
                 else self.get_logger().debug
             self._last_cycle_log = now
             log(f"cycle {n}: speed {rec['speed']:.6g}, power {rec['average_power']:.6g}, "
-                                   f"efficiency {rec['efficiency']:.6g}, alpha2 drift {rec['alpha2_drift']:.2e}")
+                f"efficiency {rec['efficiency']:.6g}, alpha2 drift {rec['alpha2_drift']:.2e}")
         n_max = self.params.values['max_cycles']
         if n_max > 0 and self.cycle['n'] >= n_max and self.state == 'running':
             self.state = 'finished'
@@ -617,83 +580,74 @@ class SwimmerSimulatorNode(Node):
             # status: on every state change, else at most 5 per wall second (flat-out runs
             # complete hundreds of cycles per second)
             now = time.monotonic()
-            if self.state != 'running' or self.cycle['n'] <= 3 or now - getattr(self, '_last_status', 0.0) > 0.2:
+            if self.state != 'running' or self.cycle['n'] <= 3 or now - self._last_status > 0.2:
                 self._last_status = now
                 self._publish_status()
         self.sim.forget_before(t_now - 1.5 * T)
 
     # ------------------------------------------------------------------ status
-    def _publish_status(self, level=DiagnosticStatus.OK):
-        st = DiagnosticStatus()
-        st.name = self.get_fully_qualified_name()
-        st.hardware_id = self.params.values['swimmer']
-        st.level = level
-        self._status_seq = getattr(self, '_status_seq', 0) + 1
-        vals = [_kv('sequence', self._status_seq), _kv('state', self.state),
-                _kv('sim_time', float(self._t_now())),
-                _kv('messages_published', self.published), _kv('frame', self.params.values['frame'])]
+    def _publish_status(self, level=OK):
+        """~/status: the keys of codec.SIMULATOR_STATUS_KEYS and more, values through the codec."""
+        self._status_seq += 1
+        vals = {'sequence': self._status_seq, 'state': self.state, 'sim_time': float(self._t_now()),
+                'messages_published': self.published, 'frame': self.params.values['frame']}
         msg = self.state
         if self.gait is not None and self.cycle:
             T = self.gait.period
             hist = self.cycle['history']
-            vals += [_kv('gait_period', float(T)), _kv('gait_kind', self.gait.kind),
-                     _kv('gait_samples', int(self.gait.times.size)),
-                     _kv('gait_start', float(self.cycle['t_start'])),
-                     _kv('gait_start_stamp', float(((self.origin_ns or 0) + round(self.cycle['t_start'] * 1e9)) * 1e-9)),
-                     _kv('cycles_completed', int(self.cycle['n'])),
-                     _kv('alpha1_coefficients', self.gait.coefficients)]
+            vals.update({'gait_period': float(T), 'gait_kind': self.gait.kind,
+                         'gait_samples': int(self.gait.times.size), 'gait_start': float(self.cycle['t_start']),
+                         'gait_start_stamp': ((self.origin_ns or 0) + round(self.cycle['t_start'] * 1e9)) * 1e-9,
+                         'cycles_completed': int(self.cycle['n']),
+                         'alpha1_coefficients': self.gait.coefficients})
             if self.wall_start is not None:
                 now = time.monotonic()
                 wall = now - self.wall_start
-                vals.append(_kv('wall_time', float(wall)))
+                vals['wall_time'] = float(wall)
                 if wall > 0:
-                    vals.append(_kv('achieved_real_time_factor', float((self._t_now() - self.sim_start) / wall)))
-                prev = getattr(self, '_rtf_mark', None)
+                    vals['achieved_real_time_factor'] = float((self._t_now() - self.sim_start) / wall)
+                prev = self._rtf_mark
                 if prev is not None and now - prev[1] > 0.05 and self._t_now() > prev[0]:
-                    vals.append(_kv('recent_real_time_factor', float((self._t_now() - prev[0]) / (now - prev[1]))))
+                    vals['recent_real_time_factor'] = float((self._t_now() - prev[0]) / (now - prev[1]))
                 self._rtf_mark = (self._t_now(), now)
             if hist:
-                last = hist[-1]
-                for k, v in last.items():
-                    if k != 'cycle':
-                        vals.append(_kv('last_cycle_' + k, v if not isinstance(v, list) else v))
+                vals.update({'last_cycle_' + k: v for k, v in hist[-1].items() if k != 'cycle'})
                 settled = hist[1:] if len(hist) > 1 else hist
                 mean = {k: float(np.mean([h[k] for h in settled])) for k in ('speed', 'average_power', 'efficiency')}
-                vals += [_kv('mean_speed', mean['speed']), _kv('mean_average_power', mean['average_power']),
-                         _kv('mean_efficiency', mean['efficiency']),
-                         _kv('mean_over_cycles', json.dumps([h['cycle'] for h in settled])),
-                         _kv('cycle_speeds', [h['speed'] for h in hist])]
+                vals.update({'mean_speed': mean['speed'], 'mean_average_power': mean['average_power'],
+                             'mean_efficiency': mean['efficiency'],
+                             'mean_over_cycles': [h['cycle'] for h in settled],
+                             'cycle_speeds': [h['speed'] for h in hist]})
                 msg = f"{self.state}: cycle {self.cycle['n']}, mean speed {mean['speed']:.6g}"
             if self.prediction:
                 pr = self.prediction
-                vals += [_kv('predicted_speed', float(pr['speed'])),
-                         _kv('predicted_average_power', float(pr['average_power'])),
-                         _kv('predicted_efficiency', float(pr['efficiency'])),
-                         _kv('predicted_displacement', pr['displacement']),
-                         _kv('predicted_displacement_middle', pr['displacement_middle']),
-                         _kv('predicted_exact', str(pr['exact']).lower())]
+                vals.update({'predicted_speed': float(pr['speed']),
+                             'predicted_average_power': float(pr['average_power']),
+                             'predicted_efficiency': float(pr['efficiency']),
+                             'predicted_displacement': pr['displacement'],
+                             'predicted_displacement_middle': pr['displacement_middle'],
+                             'predicted_exact': bool(pr['exact'])})
                 if hist:
                     err = (mean['speed'] - pr['speed']) / pr['speed'] * 100 if pr['speed'] else float('nan')
-                    vals.append(_kv('speed_error_percent', float(err)))
+                    vals['speed_error_percent'] = float(err)
                     msg += f" (predicted {pr['speed']:.6g}, {err:+.4f} %)"
         if self.last_reason:
             msg += f'; {self.last_reason}'
-        st.message = msg
-        st.values = vals
         try:
-            self.pub_status.publish(st)
+            self.pub_status.publish(status_message(self.get_fully_qualified_name(), self.params.values['swimmer'],
+                                                   level, msg, vals))
         except Exception:  # noqa: BLE001 - shutting down
             pass
 
     # ------------------------------------------------------------------ shutdown
     def close(self):
-        self._stop.set()
+        self.stop_event.set()
         self._wake.set()
-        self._thread.join(timeout=5.0)
+        self._thread.join(timeout=1.0)
 
 
 def main(args=None) -> int:
-    return run_node(lambda _argv: SwimmerSimulatorNode(), NODE_NAME, USAGE, args)
+    return run_node(NODE_NAME, lambda _argv: SwimmerSimulatorNode(), args, usage=USAGE)
 
 
 if __name__ == '__main__':

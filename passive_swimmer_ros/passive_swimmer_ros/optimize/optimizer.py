@@ -46,11 +46,12 @@ class OptimizationResult:
     wall_time: float = 0.0
     seeds: int = 0
     extra: dict = field(default_factory=dict)
+    converged: bool = True          # False: the best gait comes from a run stopped by max_iterations
 
     def to_dict(self) -> dict:
         d = {'success': self.success, 'message': self.message, 'objective': self.objective,
              'iterations': self.iterations, 'evaluations': self.evaluations,
-             'wall_time': self.wall_time, 'seeds': self.seeds}
+             'wall_time': self.wall_time, 'seeds': self.seeds, 'converged': self.converged}
         if self.evaluation is not None:
             d.update(self.evaluation.to_dict())
         d.update(self.extra)
@@ -94,6 +95,9 @@ def _validate(objective, fourier_order, joint_limit, waypoints, max_iterations):
 def corner_period(swimmer) -> float:
     """2 pi / corner frequency of H(s) (s)."""
     return 2 * np.pi / TransferFunction.of(swimmer).corner_frequency
+
+
+ITERATION_LIMIT = 9    # scipy SLSQP status: 'Iteration limit reached'
 
 
 def _run_slsqp(problem, x0, bounds, max_iterations, progress, should_stop, label, it_offset=0, ftol=1e-10):
@@ -173,8 +177,12 @@ def _passive_seeds(swimmer, order, joint_limit, objective):
 
 
 def _multistart(problem, seeds, bounds, max_iterations, progress, should_stop, label, iters, ftol=1e-10):
-    """Run SLSQP from every seed, then polish the best feasible result once more."""
-    best, best_f, failures = None, -np.inf, []
+    """Run SLSQP from every seed, then polish the best feasible result once more.
+
+    Returns (best x, best f, iterations, failures, converged); converged is False when the best
+    x comes from a run that stopped at the iteration limit (SLSQP status 9).
+    """
+    best, best_f, failures, converged = None, -np.inf, [], True
     for i, (c, T) in enumerate(seeds):
         x0 = problem.pack(c, np.clip(T, np.exp(bounds[-1][0]), np.exp(bounds[-1][1])))
         res, it = _run_slsqp(problem, x0, bounds, max_iterations, progress, should_stop,
@@ -183,16 +191,17 @@ def _multistart(problem, seeds, bounds, max_iterations, progress, should_stop, l
         if _feasible(problem, res.x):
             f = problem.evaluate(res.x)['f']
             if f > best_f:
-                best, best_f = res.x, f
+                best, best_f, converged = res.x, f, res.status != ITERATION_LIMIT
         else:
             failures.append(f'seed {i + 1}: {res.message}')
     if best is not None and len(seeds) > 1:
         res, it = _run_slsqp(problem, best, bounds, max_iterations, progress, should_stop,
                              f'{label} polish', iters, ftol=ftol)
         iters += it
+        converged = res.status != ITERATION_LIMIT
         if _feasible(problem, res.x) and problem.evaluate(res.x)['f'] >= best_f:
             best, best_f = res.x, problem.evaluate(res.x)['f']
-    return best, best_f, iters, failures
+    return best, best_f, iters, failures, converged
 
 
 EFFICIENCY_FIRST_CAP = 2.0      # first period cap, in corner periods
@@ -216,13 +225,13 @@ def optimize_passive(swimmer, objective='speed', fourier_order=4, joint_limit=2.
     problem.configure(direction=1.0 if (not o['ok'] or o['g'][0] >= 0) else -1.0)
     m = 2 * order + 1
     lower = np.log(Tc / 50)
-    best, best_f, iters, failures = None, -np.inf, 0, []
+    best, best_f, iters, failures, converged = None, -np.inf, 0, [], True
     stages = []
     try:
         if objective == 'speed':
             bounds = [(-joint_limit, joint_limit)] * m + [(lower, np.log(20 * Tc))]
-            best, best_f, iters, failures = _multistart(problem, seeds, bounds, max_iterations, progress,
-                                                        should_stop, objective, iters)
+            best, best_f, iters, failures, converged = _multistart(problem, seeds, bounds, max_iterations,
+                                                                   progress, should_stop, objective, iters)
         else:
             # Efficiency keeps creeping up as the period grows and (Purcell) the gait shrinks: the
             # paper's "vanishing gains".  Continuation: each stage doubles the period cap and halves
@@ -239,7 +248,7 @@ def optimize_passive(swimmer, objective='speed', fourier_order=4, joint_limit=2.
                     fresh = np.zeros(m)
                     fresh[2] = seeds[0][0][2]
                     start = [problem.unpack(best), (fresh, cap * Tc)]
-                x, f, iters, fails = _multistart(problem, start, bounds, max_iterations, progress, should_stop,
+                x, f, iters, fails, ok = _multistart(problem, start, bounds, max_iterations, progress, should_stop,
                                                  f'{objective} (T <= {cap:g} T_c, rms alpha1 >= {floor:.3g})',
                                                  iters, ftol=EFFICIENCY_FTOL)
                 failures += fails
@@ -249,7 +258,7 @@ def optimize_passive(swimmer, objective='speed', fourier_order=4, joint_limit=2.
                 stages.append({'period_cap_over_corner_period': cap, 'alpha1_rms_floor': floor, 'efficiency': f,
                                'gain': None if not np.isfinite(gain) else gain})
                 if best is None or f > best_f:
-                    best, best_f = x, f
+                    best, best_f, converged = x, f, ok
                 if gain < efficiency_tolerance or cap >= EFFICIENCY_MAX_CAP:
                     break
                 cap *= 2
@@ -278,11 +287,12 @@ def optimize_passive(swimmer, objective='speed', fourier_order=4, joint_limit=2.
     wall = time.perf_counter() - t0
     figure = ev.speed if objective == 'speed' else ev.efficiency
     unit = 'body lengths/s' if objective == 'speed' else 'per energy unit'
-    msg = (f'{swimmer.kind} passive {objective} optimum: {objective} {figure:.6g} {unit}, period {T:.4g} s, '
+    what = 'optimum' if converged else f'best gait (NOT converged: stopped at max_iterations {max_iterations})'
+    msg = (f'{swimmer.kind} passive {objective} {what}: {objective} {figure:.6g} {unit}, period {T:.4g} s, '
            f'max |alpha| {ev.max_abs_alpha.max():.3f} rad, {iters} iterations, {wall:.2f} s')
     return OptimizationResult(True, msg, objective, alpha1_coefficients=c, alpha2_coefficients=ev.alpha2_coefficients,
                               period=T, evaluation=ev, iterations=iters, evaluations=problem.evaluations,
-                              wall_time=wall, seeds=len(seeds), extra=extra)
+                              wall_time=wall, seeds=len(seeds), extra=extra, converged=converged)
 
 
 def optimize_fully_actuated(swimmer, fourier_order=4, joint_limit=2.0, frame=DEFAULT_FRAME, waypoints=100,
@@ -304,7 +314,7 @@ def optimize_fully_actuated(swimmer, fourier_order=4, joint_limit=2.0, frame=DEF
                                    joint_limit=joint_limit, zero_net_rotation=zero_net_rotation)
     bounds = [(-joint_limit, joint_limit)] * (2 * m)
     bounds[2] = (0.0, 0.0)   # phase gauge: s1 of alpha1 = 0 (a time shift of the loop changes nothing)
-    best, best_f, iters = None, -np.inf, 0
+    best, best_f, iters, converged = None, -np.inf, 0, True
     try:
         for i, x0 in enumerate(seeds):
             res, it = _run_slsqp(problem, x0, bounds, max_iterations, progress, should_stop,
@@ -312,6 +322,7 @@ def optimize_fully_actuated(swimmer, fourier_order=4, joint_limit=2.0, frame=DEF
             iters += it
             if _feasible(problem, res.x) and problem.evaluate(res.x)['f'] > best_f:
                 best, best_f = res.x, problem.evaluate(res.x)['f']
+                converged = res.status != ITERATION_LIMIT
     except OptimizationCancelled:
         return OptimizationResult(False, 'cancelled', 'fully-actuated', iterations=iters,
                                   evaluations=problem.evaluations, wall_time=time.perf_counter() - t0)
@@ -332,11 +343,12 @@ def optimize_fully_actuated(swimmer, fourier_order=4, joint_limit=2.0, frame=DEF
              'pacing': 'constant power (reparametrised by metric arc length)',
              'image_coefficients_alpha1': c1.tolist(), 'image_coefficients_alpha2': c2.tolist()}
     wall = time.perf_counter() - t0
-    msg = (f'{swimmer.kind} fully actuated optimum: g_x/s {eta2:.6g}, g_x {extra["g_x"]:.4g}, s {s:.4g}, '
+    what = 'optimum' if converged else f'best gait (NOT converged: stopped at max_iterations {max_iterations})'
+    msg = (f'{swimmer.kind} fully actuated {what}: g_x/s {eta2:.6g}, g_x {extra["g_x"]:.4g}, s {s:.4g}, '
            f'speed {eta2 * np.sqrt(P):.4g} at power {P:.3g}; {iters} iterations, {wall:.2f} s')
     return OptimizationResult(True, msg, 'fully-actuated', alpha1_coefficients=c1r, alpha2_coefficients=c2r,
                               period=T, evaluation=ev, iterations=iters, evaluations=problem.evaluations,
-                              wall_time=wall, seeds=len(seeds), extra=extra)
+                              wall_time=wall, seeds=len(seeds), extra=extra, converged=converged)
 
 
 def constant_power_coefficients(swimmer, c1, c2, order_out=8, n=512):

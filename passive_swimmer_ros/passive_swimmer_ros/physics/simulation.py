@@ -1,200 +1,37 @@
 """Simulation of a passive swimmer following a periodic drive (no ROS).
 
-The integration core of the ``swimmer_simulator`` node, usable from plain Python: gait
-validation and the smooth periodic drive alpha1(t) (``Gait``, ``Drive``), and ``SwimmerSim``,
-which integrates the exact passive joint alpha2_dot = -(k alpha2 + M21 alpha1_dot) / M22 and the
-reconstruction g_dot = g xi (xi = -A(r) r_dot, middle-link frame) with an error-controlled
-integrator: adaptive Chebyshev collocation (Newton with the exact Jacobian, a posteriori error
+The integration core of the ``swimmer_simulator`` node, usable from plain Python (the drive
+alpha1(t) is :mod:`.drive`): ``SwimmerSim``, which integrates the exact passive joint
+alpha2_dot = -(k alpha2 + M21 alpha1_dot) / M22 and the reconstruction g_dot = g xi
+(xi = -A(r) r_dot, middle-link frame) with an error-controlled integrator: adaptive Chebyshev collocation (Newton with the exact Jacobian, a posteriori error
 from the Chebyshev tail) or scipy's DOP853 as the reference; once alpha2 repeats within the
 tolerance the converged limit cycle is replayed exactly.
 """
 from __future__ import annotations
 
 import math
+import time
 from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
 
+from .drive import Drive
 from .reconstruction import se2_between, se2_compose
 
-ACTIVE, PASSIVE = 'alpha1', 'alpha2'
-
-# ============================================================================================
-# Gait: validation and a smooth periodic drive
-# ============================================================================================
-
-class GaitError(ValueError):
-    """A gait message that violates the model (the reason is logged, the old gait kept)."""
-
-
-CLOSE_TOL = 1e-4     # rad: last point equal to the first -> the endpoint t = T is included
+# Columns of the state y = (alpha2, x, y, theta, E) and, in collocation chunks, of its rates
+ALPHA2 = 0
+POSE = slice(1, 4)            # world pose x, y, theta of the middle link
+THETA = 3
+ENERGY = 4                    # energy delivered through the driven joint
+STATE = slice(0, 5)
+ALPHA2_RATE = 5
+XI = slice(6, 9)              # body velocity, middle-link frame
+TAU1 = 9                      # actuator torque
 
 
-@dataclass
-class Gait:
-    """The drive alpha1(t), periodic with ``period``; t = 0 is the first point of the message."""
-
-    period: float
-    times: np.ndarray            # one period, endpoint excluded, starting at 0
-    positions: np.ndarray        # alpha1 at times
-    kind: str                    # 'fourier' (uniform samples) | 'spline'
-    coefficients: np.ndarray     # Fourier c0,c1,s1,... (exact for 'fourier', a fit for 'spline')
-    ignored: tuple = ()          # joints of the message that the simulator does not drive
-    _spline: object = None
-
-    def __post_init__(self):
-        if self.kind == 'spline':
-            from scipy.interpolate import CubicSpline
-            t = np.append(self.times, self.period)
-            p = np.append(self.positions, self.positions[0])
-            self._spline = CubicSpline(t, p, bc_type='periodic')
-
-    def __call__(self, t):
-        """alpha1 and d alpha1/dt at times t (s since the gait's phase 0)."""
-        t = np.asarray(t, float)
-        if self.kind == 'fourier':
-            from passive_swimmer_ros.physics import fourier
-            a, da = fourier.evaluate_at(self.coefficients, np.mod(t / self.period, 1.0))
-            return a, da / self.period
-        tt = np.mod(t, self.period)
-        return self._spline(tt), self._spline(tt, 1)
-
-
-def _uniform(dt: np.ndarray) -> bool:
-    return bool(np.all(np.abs(dt - dt.mean()) <= 1e-6 * dt.mean()))
-
-
-def gait_from_samples(joint_names, times, positions) -> Gait:
-    """Validate a trajectory (joint names, time_from_start [s], positions (n, joints))."""
-    names = [str(n) for n in joint_names]
-    if not names:
-        raise GaitError('no joint names')
-    if len(set(names)) != len(names):
-        raise GaitError(f'duplicate joint names {names}')
-    unknown = [n for n in names if n not in (ACTIVE, PASSIVE)]
-    if unknown or ACTIVE not in names:
-        raise GaitError(f"joint names {names}: expected ['{ACTIVE}'] or ['{ACTIVE}', '{PASSIVE}'] "
-                        f"('{ACTIVE}' is driven; '{PASSIVE}' is passive and ignored if given)")
-    t = np.asarray(times, float)
-    if t.size < 4:
-        raise GaitError(f'a gait needs at least 4 points over one period (got {t.size})')
-    rows = [list(p) for p in positions]
-    for k, p in enumerate(rows):
-        if len(p) != len(names):
-            raise GaitError(f'point {k} has {len(p)} positions for {len(names)} joint names')
-    pos = np.asarray(rows, float)[:, names.index(ACTIVE)]
-    if not np.all(np.isfinite(pos)) or not np.all(np.isfinite(t)):
-        raise GaitError('positions and times must be finite')
-    if np.any(t < 0):
-        raise GaitError('time_from_start must be >= 0')
-    dt = np.diff(t)
-    if np.any(dt <= 0):
-        k = int(np.argmax(dt <= 0)) + 1
-        raise GaitError(f'time_from_start must increase strictly (point {k}: {t[k]:.9g} s after '
-                        f'{t[k - 1]:.9g} s)')
-    t = t - t[0]
-    jump = abs(pos[-1] - pos[0])
-    if jump <= CLOSE_TOL:
-        period = float(t[-1])
-        t, pos = t[:-1], pos[:-1]
-    else:
-        step = float(np.max(np.abs(np.diff(pos))))
-        if _uniform(dt) and jump <= 1.5 * step:
-            period = float(t[-1] + dt.mean())
-        else:
-            raise GaitError(f'not periodic: the last position {pos[-1]:.6g} rad differs from the first '
-                            f'{pos[0]:.6g} rad by {jump:.3g} rad; send one period with the endpoint '
-                            f'(t = T, same position as t = 0) or uniformly sampled without it')
-    if not (0 < period < 1e6):
-        raise GaitError(f'period {period} s out of range')
-    if t.size < 3:
-        raise GaitError('a gait needs at least 3 distinct points per period')
-    from passive_swimmer_ros.physics import fourier
-    if _uniform(np.diff(np.append(t, period))):
-        n = t.size
-        order = (n - 1) // 2
-        c = fourier.fit(pos, order)
-        amp = np.hypot(c[1::2], c[2::2])
-        keep = np.nonzero(amp > 1e-12 * max(1.0, float(np.max(np.abs(pos)))))[0]
-        order = int(keep[-1]) + 1 if keep.size else 0
-        coeffs = c[:2 * order + 1]
-        if order == 0:
-            raise GaitError('the gait does not move the active joint (constant alpha1)')
-        return Gait(period, t, pos, 'fourier', coeffs, tuple(n for n in names if n != ACTIVE))
-    g = Gait(period, t, pos, 'spline', np.zeros(1), tuple(n for n in names if n != ACTIVE))
-    resampled, _ = g(np.arange(256) / 256 * period)
-    g.coefficients = fourier.fit(resampled, 16)
-    if np.ptp(pos) == 0:
-        raise GaitError('the gait does not move the active joint (constant alpha1)')
-    return g
-
-
-def gait_from_message(msg) -> Gait:
-    times = [p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in msg.points]
-    return gait_from_samples(msg.joint_names, times, [p.positions for p in msg.points])
-
-
-def _smoothstep(u):
-    """C2 step 0 -> 1 on [0, 1] and its derivative."""
-    u = np.clip(u, 0.0, 1.0)
-    return u ** 3 * (10 - 15 * u + 6 * u * u), 30 * u * u * (1 - u) ** 2
-
-
-class Drive:
-    """alpha1(t) in simulation time: ``gait`` with its phase 0 at ``t_start``, optionally blended
-    from an older drive over [blend_start, blend_start + transition] (blend_start >= t_start
-    when the new gait joins at a later phase)."""
-
-    def __init__(self, gait: Gait, t_start: float, previous: 'Drive | None' = None, transition: float = 0.0,
-                 blend_start: float | None = None):
-        self.gait = gait
-        self.t_start = float(t_start)
-        self.previous = previous if (previous is not None and transition > 0) else None
-        self.transition = float(transition) if self.previous is not None else 0.0
-        self.blend_start = self.t_start if blend_start is None else float(blend_start)
-
-    @classmethod
-    def joining(cls, gait: Gait, t: float, previous: 'Drive', transition: float) -> 'Drive':
-        """The new gait joins the running drive at time t at the phase whose alpha1 and rate are
-        closest to the running drive's, then takes over over ``transition`` (C2 blend)."""
-        a0, da0 = (float(v[0]) for v in previous(np.array([t])))
-        tau = np.arange(1024) / 1024
-        a, da = gait(tau * gait.period)
-        w = transition / 4 if transition > 0 else 0.0
-        k = int(np.argmin((a - a0) ** 2 + (w * (da - da0)) ** 2))
-        return cls(gait, t - tau[k] * gait.period, previous=previous, transition=transition, blend_start=t)
-
-    @property
-    def blend_end(self) -> float:
-        return self.blend_start + self.transition
-
-    def first_boundary(self, t: float) -> float:
-        """The first phase-0 instant of the gait at or after t."""
-        T = self.gait.period
-        return self.t_start + math.ceil((t - self.t_start) / T - 1e-9) * T
-
-    def breakpoints(self):
-        return [self.blend_end] if self.previous is not None else []
-
-    def __call__(self, t):
-        t = np.asarray(t, float)
-        a, da = self.gait(t - self.t_start)
-        if self.previous is None:
-            return a, da
-        u = (t - self.blend_start) / self.transition
-        if np.all(u >= 1.0):
-            return a, da
-        a0, da0 = self.previous(t)
-        s, ds = _smoothstep(u)
-        ds = ds / self.transition
-        return a0 + s * (a - a0), da0 + s * (da - da0) + ds * (a - a0)
-
-    def simplify(self, t_now: float) -> 'Drive':
-        if self.previous is not None and t_now >= self.blend_end:
-            self.previous = None
-            self.transition = 0.0
-        return self
+class IntegrationError(RuntimeError):
+    """The integrator could not advance (failure, wall-time budget exceeded or stop requested)."""
 
 
 # ============================================================================================
@@ -258,8 +95,8 @@ class _Chunk:
     def end_state(self):
         """State (5,) at t_end (the last Lobatto node when the chunk is whole)."""
         if self.Y is not None and abs(self.t_end - (self.t0 + self.H)) <= 1e-12 * max(1.0, abs(self.t_end)):
-            return self.Y[-1, :5].copy()
-        return self.eval(self.t_end)[0, :5]
+            return self.Y[-1, STATE].copy()
+        return self.eval(self.t_end)[0, STATE]
 
     def eval(self, t):
         t = np.asarray(t, float)
@@ -278,11 +115,40 @@ def _rates(sw, a1, a1d, a2, geo):
     return a2d, xi, tau1
 
 
+@dataclass(frozen=True)
+class _ReplayPiece:
+    """One chunk of the converged cycle, relative to the cycle's start."""
+
+    offset: float                # chunk start - cycle start (s)
+    H: float
+    span: float                  # valid length of the chunk (s)
+    pose: np.ndarray             # node poses relative to the cycle-start pose
+    energy: np.ndarray           # node energies minus the cycle-start energy
+    Y: np.ndarray                # the chunk's node values
+
+
+@dataclass
+class _Replay:
+    """The converged limit cycle being replayed: cycle ``cycle``, piece ``index`` is next."""
+
+    tb0: float                   # start of the template cycle
+    period: float
+    pieces: list
+    delta: np.ndarray            # SE(2) displacement per cycle
+    energy_per_cycle: float
+    pose: np.ndarray             # pose at the start of the cycle being replayed
+    energy: float
+    cycle: int = 1
+    index: int = 0
+
+
 class SwimmerSim:
     """Exact passive-swimmer dynamics under a Drive, integrated chunk by chunk (no ROS)."""
 
     def __init__(self, swimmer, pose=(0.0, 0.0, 0.0), alpha2=0.0, tolerance=1e-9,
-                 integrator='collocation', nodes=48):
+                 integrator='collocation', nodes=48, budget=math.inf, should_stop=None):
+        """``budget``: wall seconds one :meth:`advance` (one output batch) may take; beyond it, or
+        when ``should_stop()`` turns true, the integration raises :class:`IntegrationError`."""
         if integrator not in ('collocation', 'dop853'):
             raise ValueError(f"integrator must be collocation or dop853 (got {integrator!r})")
         self.sw = swimmer
@@ -295,9 +161,11 @@ class SwimmerSim:
         self.t_solved = 0.0          # chunks cover [.., t_solved]
         self._y_end = self.y0.copy()
         self._H = None
-        self.debug = False
+        self.budget = float(budget)
+        self.should_stop = should_stop or (lambda: False)
+        self._deadline = math.inf
         self.replay_enabled = True
-        self._replay = None
+        self._replay: _Replay | None = None
         self.stats = {'chunks': 0, 'rejected': 0, 'newton': 0, 'physics_calls': 0}
 
     # ---------------------------------------------------------------- control
@@ -344,7 +212,7 @@ class SwimmerSim:
             raise ValueError(f'state at t = {t.min():.6g} s is no longer stored')
         order = np.argsort(t, kind='stable')
         out = np.empty((t.size, 5))
-        out[order] = self._eval(t[order])[:, :5]
+        out[order] = self._eval(t[order])[:, STATE]
         return out
 
     def _eval(self, t):
@@ -366,23 +234,31 @@ class SwimmerSim:
             raise ValueError(f'state at t = {t[0]:.6g} s is no longer stored')
         y = self._eval(t)
         a1, a1d = self.drive(t)
-        a2 = y[:, 0]
-        if y.shape[1] >= 10:                        # collocation: rates interpolated from the nodes
-            a2d, xi, tau1 = y[:, 5], y[:, 6:9], y[:, 9]
+        a2 = y[:, ALPHA2]
+        if y.shape[1] > TAU1:                       # collocation: rates interpolated from the nodes
+            a2d, xi, tau1 = y[:, ALPHA2_RATE], y[:, XI], y[:, TAU1]
         else:                                       # dop853: rates from the physics at the state
             geo = self.sw.local(np.stack([a1, a2], axis=-1))
             self.stats['physics_calls'] += 1
             a2d, xi, tau1 = _rates(self.sw, a1, a1d, a2, geo)
         return dict(t=t, alpha=np.stack([a1, a2], -1), alpha_dot=np.stack([a1d, a2d], -1),
-                    tau=np.stack([tau1, -self.sw.stiffness * a2], -1), pose=y[:, 1:4], xi=xi,
-                    energy=y[:, 4])
+                    tau=np.stack([tau1, -self.sw.stiffness * a2], -1), pose=y[:, POSE], xi=xi,
+                    energy=y[:, ENERGY])
 
     # ---------------------------------------------------------------- integration
     def advance(self, t_target: float):
         if self.drive is None:
             raise RuntimeError('no drive')
+        self._deadline = time.monotonic() + self.budget
         while self.t_solved < t_target - 1e-12:
             self._step()
+
+    def _check_budget(self):
+        if self.should_stop():
+            raise IntegrationError('stopped')
+        if time.monotonic() > self._deadline:
+            raise IntegrationError(f'integration exceeded its wall-time budget of {self.budget:g} s '
+                                   f'near t = {self.t_solved:.6g} s')
 
     def _next_H(self):
         T = self.drive.gait.period
@@ -402,6 +278,7 @@ class SwimmerSim:
         return d.t_start + n * T
 
     def _step(self):
+        self._check_budget()
         if self._replay is not None:
             self._replay_step()
             return
@@ -412,15 +289,15 @@ class SwimmerSim:
                 chunk, err = self._chunk_dop853(self.t_solved, H, self._y_end)
             else:
                 chunk, err = self._chunk_collocation(self.t_solved, H, self._y_end)
-            if self.debug:
-                print(f'chunk t0={self.t_solved:.4f} H={H:.4f} err={err:.3g}')
             if chunk is not None and err <= 1.0:
                 break
+            self._check_budget()
             self.stats['rejected'] += 1
             H *= 0.5 if (chunk is None or not np.isfinite(err)) else max(0.2, 0.8 * err ** (-1.0 / 12))
             clipped = False
         else:
-            raise RuntimeError(f'integration failed near t = {self.t_solved:.6g} s')
+            raise IntegrationError(f'integration failed near t = {self.t_solved:.6g} s')
+        self._check_budget()
         self.stats['chunks'] += 1
         self.chunks.append(chunk)
         self.t_solved = chunk.t_end
@@ -453,40 +330,37 @@ class SwimmerSim:
             return
         y1 = self._y_end
         y0 = self.state([tb0])[0]
-        if abs(y1[0] - y0[0]) > self.tol:
+        if abs(y1[ALPHA2] - y0[ALPHA2]) > self.tol:
             return
         template = [c for c in self.chunks if c.t0 >= tb0 - 1e-9 and c.t_end <= tb1 + 1e-9 and c.Y is not None]
         if not template or abs(template[0].t0 - tb0) > 1e-9 or abs(template[-1].t_end - tb1) > 1e-9:
             return
-        g0 = y0[1:4]
-        rel = []
-        for c in template:
-            pose = c.Y[:, 1:4]
-            rel.append((c.t0 - tb0, c.H, c.t_end - c.t0, se2_between(g0, pose), c.Y[:, 4] - y0[4], c.Y))
-        delta = se2_between(g0, y1[1:4])
-        self._replay = {'tb0': tb0, 'T': T, 'rel': rel, 'delta': delta, 'dE': y1[4] - y0[4],
-                        'm': 1, 'j': 0, 'G': y1[1:4].copy(), 'E': y1[4]}
+        g0 = y0[POSE]
+        pieces = [_ReplayPiece(c.t0 - tb0, c.H, c.t_end - c.t0, se2_between(g0, c.Y[:, POSE]),
+                               c.Y[:, ENERGY] - y0[ENERGY], c.Y) for c in template]
+        self._replay = _Replay(tb0=tb0, period=T, pieces=pieces, delta=se2_between(g0, y1[POSE]),
+                               energy_per_cycle=y1[ENERGY] - y0[ENERGY], pose=y1[POSE].copy(), energy=y1[ENERGY])
         self.stats['replay_from'] = tb1
 
     def _replay_step(self):
         rp = self._replay
-        off, H, span, rel_pose, rel_E, Y = rp['rel'][rp['j']]
-        t0 = rp['tb0'] + rp['m'] * rp['T'] + off
-        Yn = Y.copy()
-        Yn[:, 1:4] = se2_compose(rp['G'], rel_pose)
-        Yn[:, 4] = rp['E'] + rel_E
-        chunk = _Chunk(t0, H, Y=Yn, cheb=self.cheb)
-        chunk.t_end = t0 + span
+        piece = rp.pieces[rp.index]
+        t0 = rp.tb0 + rp.cycle * rp.period + piece.offset
+        Yn = piece.Y.copy()
+        Yn[:, POSE] = se2_compose(rp.pose, piece.pose)
+        Yn[:, ENERGY] = rp.energy + piece.energy
+        chunk = _Chunk(t0, piece.H, Y=Yn, cheb=self.cheb)
+        chunk.t_end = t0 + piece.span
         self.chunks.append(chunk)
         self.stats['replayed'] = self.stats.get('replayed', 0) + 1
-        rp['j'] += 1
-        if rp['j'] == len(rp['rel']):
-            rp['j'] = 0
-            rp['m'] += 1
-            rp['G'] = se2_compose(rp['G'], rp['delta'])
-            rp['E'] = rp['E'] + rp['dE']
-            self.t_solved = rp['tb0'] + rp['m'] * rp['T']
-            self._y_end = np.r_[Y[-1, 0], rp['G'], rp['E']]
+        rp.index += 1
+        if rp.index == len(rp.pieces):
+            rp.index = 0
+            rp.cycle += 1
+            rp.pose = se2_compose(rp.pose, rp.delta)
+            rp.energy = rp.energy + rp.energy_per_cycle
+            self.t_solved = rp.tb0 + rp.cycle * rp.period
+            self._y_end = np.r_[piece.Y[-1, ALPHA2], rp.pose, rp.energy]
         else:
             self.t_solved = chunk.t_end
             self._y_end = chunk.end_state()
@@ -496,7 +370,7 @@ class SwimmerSim:
         T = self.drive.gait.period
         if self.chunks and self.chunks[0].t0 <= t[0] - T and t[-1] - T <= self.t_solved and \
                 t[0] - T >= self.drive.t_start:
-            prev = self.state(np.append(t - T, t[0] - T))[:, 0]
+            prev = self.state(np.append(t - T, t[0] - T))[:, ALPHA2]
             return prev[:-1] + (y0 - prev[-1])
         return np.full(t.size, y0)
 
@@ -508,7 +382,7 @@ class SwimmerSim:
         t = t0 + H * cb.s
         a1, a1d = self.drive(t)
         HQ = H * cb.Q
-        a2 = self._guess(t, y0[0])
+        a2 = self._guess(t, y0[ALPHA2])
         eye = np.eye(cb.n)
         J = None
         last = np.inf
@@ -522,7 +396,7 @@ class SwimmerSim:
             if need_jac:
                 df = -(k + geo.dM[:, 1, 1, 0] * a1d) / M22 - f * geo.dM[:, 1, 1, 1] / M22
                 J = np.linalg.inv(eye - HQ * df[None, :])
-            G = a2 - y0[0] - HQ @ f
+            G = a2 - y0[ALPHA2] - HQ @ f
             delta = -J @ G
             size = float(np.max(np.abs(delta)))
             if not np.isfinite(size):
@@ -536,14 +410,15 @@ class SwimmerSim:
         else:
             return None, np.inf
         a2d, xi, tau1 = _rates(sw, a1, a1d, a2, geo)
-        th = y0[3] + HQ @ xi[:, 2]
+        th = y0[THETA] + HQ @ xi[:, 2]
         c, s = np.cos(th), np.sin(th)
         vx = c * xi[:, 0] - s * xi[:, 1]
         vy = s * xi[:, 0] + c * xi[:, 1]
-        x = y0[1] + HQ @ vx
-        yy = y0[2] + HQ @ vy
+        x0, y0_, _ = y0[POSE]
+        x = x0 + HQ @ vx
+        yy = y0_ + HQ @ vy
         p1 = a1d * tau1
-        E = y0[4] + HQ @ p1
+        E = y0[ENERGY] + HQ @ p1
         Y = np.stack([a2, x, yy, th, E, a2d, xi[:, 0], xi[:, 1], xi[:, 2], tau1], axis=-1)
         L = sw.total_length
         tails = cb.tail(np.stack([a2, H * xi[:, 2], H * vx / L, H * vy / L], axis=-1))
@@ -551,14 +426,15 @@ class SwimmerSim:
         return _Chunk(t0, H, Y=Y, cheb=cb), err
 
     def _rhs(self, t, y):
+        self._check_budget()
         a1, a1d = self.drive(t)
         a1, a1d = float(a1), float(a1d)
-        a2d = float(self.sw.passive_alpha2_rate(a1, a1d, y[0]))
-        geo = self.sw.local(np.array([a1, y[0]]))
+        a2d = float(self.sw.passive_alpha2_rate(a1, a1d, y[ALPHA2]))
+        geo = self.sw.local(np.array([a1, y[ALPHA2]]))
         self.stats['physics_calls'] += 2
         xi = -geo.A @ np.array([a1d, a2d])
         tau1 = geo.M[0, 0] * a1d + geo.M[0, 1] * a2d
-        c, s = math.cos(y[3]), math.sin(y[3])
+        c, s = math.cos(y[THETA]), math.sin(y[THETA])
         return [a2d, c * xi[0] - s * xi[1], s * xi[0] + c * xi[1], xi[2], a1d * tau1]
 
     def _chunk_dop853(self, t0, H, y0):

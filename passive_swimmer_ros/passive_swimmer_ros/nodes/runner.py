@@ -1,0 +1,188 @@
+"""The one main() of every node: start-up, signals, the parent watch, a bounded shutdown.
+
+:func:`run_node` serves gait_optimizer, swimmer_simulator, bag_recorder and bag_player:
+
+* ``--help`` (or the node's own argparse) before rclpy starts;
+* start-up: ``build(options)`` creates the node; a :class:`StartupError` or ``ValueError`` raised
+  there (bad parameter, missing bag, ...) is one line on stderr and exit code 2;
+* run: ``work(node, executor)`` (default: spin until a stop is asked for); an exception raised at
+  run time (a callback, writing the bag, ...) is one line and exit code 1, never reported as a
+  start-up error;
+* SIGINT and SIGTERM ask the node to stop (:meth:`RunnableNode.request_stop`); so does the death
+  of the parent process (``ros2 run`` does not forward SIGTERM): PR_SET_PDEATHSIG plus a poll of
+  the parent pid.  If the node has not exited ``STOP_GRACE`` seconds after the first stop
+  request, the process exits anyway (one line, exit code 1): a node never outlives a stop by
+  more than about 2 s, whatever it is doing.
+"""
+from __future__ import annotations
+
+import ctypes
+import os
+import signal
+import sys
+import threading
+from typing import Callable, Sequence
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+from rclpy.utilities import remove_ros_args
+
+from passive_swimmer_ros.nodes.environment import ensure_ament_prefix
+
+STOP_GRACE = 1.7          # s from the first stop request to a forced exit
+PARENT_POLL = 0.2         # s between checks of the parent pid
+SPIN_SLICE = 0.1          # s: the default work loop checks for a stop this often
+PR_SET_PDEATHSIG = 1
+
+
+class StartupError(RuntimeError):
+    """A node cannot start (bad parameter override, ...): printed as one line, exit code 2."""
+
+
+class RunnableNode(Node):
+    """A node run by :func:`run_node`: a stop event, ``request_stop()`` and ``close()``."""
+
+    def __init__(self, node_name: str, **kwargs):
+        super().__init__(node_name, **kwargs)
+        self.stop_event = threading.Event()
+
+    def request_stop(self) -> None:
+        """Called on SIGINT / SIGTERM / parent death (in the main thread, from a signal handler)."""
+        self.stop_event.set()
+
+    def close(self) -> None:
+        """Stop worker threads and release resources before destroy_node()."""
+
+
+def wants_help(argv: Sequence[str]) -> bool:
+    args = list(argv[1:])
+    if '--ros-args' in args:
+        args = args[:args.index('--ros-args')]
+    return any(a in ('-h', '--help') for a in args)
+
+
+def die_with_parent() -> int:
+    """Ask the kernel for SIGTERM when the parent dies; returns the parent pid to watch."""
+    parent = os.getppid()
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+    except (OSError, AttributeError):    # not Linux: the poll below still works
+        pass
+    return parent
+
+
+class _Stopper:
+    """Signal handler and parent watch: ask the node to stop, then bound the shutdown."""
+
+    def __init__(self, name: str):
+        self.name = name
+        self.node: RunnableNode | None = None
+        self.requested = threading.Event()
+        self._lock = threading.Lock()
+        self._timer: threading.Timer | None = None
+
+    def __call__(self, signum=None, frame=None) -> None:
+        self.request()
+
+    def request(self) -> None:
+        self.requested.set()
+        if self.node is not None:
+            self.node.request_stop()
+        with self._lock:
+            if self._timer is None:
+                self._timer = threading.Timer(STOP_GRACE, self._force_exit)
+                self._timer.daemon = True
+                self._timer.start()
+
+    def _force_exit(self) -> None:
+        try:
+            sys.stderr.write(f'{self.name}: error: did not stop within {STOP_GRACE:g} s of the stop '
+                             f'request: exiting\n')
+            sys.stderr.flush()
+        finally:
+            os._exit(1)
+
+    def watch_parent(self, parent: int) -> None:
+        def poll():
+            while not self.requested.wait(PARENT_POLL):
+                if os.getppid() != parent:
+                    self.request()
+        if parent > 1:
+            threading.Thread(target=poll, name='parent-watch', daemon=True).start()
+
+    def cancel(self) -> None:
+        with self._lock:
+            if self._timer is not None:
+                self._timer.cancel()
+
+
+def spin_until_stopped(node: RunnableNode, executor) -> None:
+    """The default work: serve callbacks until a stop is asked for."""
+    while not node.stop_event.is_set():
+        executor.spin_once(timeout_sec=SPIN_SLICE)
+
+
+def run_node(name: str, build: Callable[[list], RunnableNode], args: Sequence[str] | None = None, *,
+             usage: str | None = None, parse: Callable[[list], object] | None = None,
+             work: Callable | None = None, num_threads: int = 4) -> int:
+    """Run one node until a stop; returns the exit code (0 success, 1 failure, 2 bad input).
+
+    ``parse(non_ros_args)`` (optional, e.g. argparse: it handles --help and usage errors itself)
+    turns the command line into the options handed to ``build(options)``; without it, ``usage``
+    is printed for --help and ``build`` gets the non-ROS arguments.  ``work(node, executor)``
+    runs in the main thread (default :func:`spin_until_stopped` on a MultiThreadedExecutor with
+    ``num_threads``; with ``num_threads=1`` a SingleThreadedExecutor).
+    """
+    argv = list(sys.argv if args is None else args)
+    non_ros = remove_ros_args(argv)[1:]
+    if parse is None:
+        if wants_help(argv):
+            print(usage or name)
+            return 0
+        options = non_ros
+    else:
+        options = parse(non_ros)
+    ensure_ament_prefix()
+    stopper = _Stopper(name)
+    previous = {s: signal.signal(s, stopper) for s in (signal.SIGINT, signal.SIGTERM)}
+    stopper.watch_parent(die_with_parent())
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    node = executor = None
+    rc = 0
+    try:
+        try:
+            node = build(options)
+        except (StartupError, ValueError) as exc:
+            print(f'{name}: error: {exc}', file=sys.stderr)
+            return 2
+        stopper.node = node
+        if stopper.requested.is_set():
+            node.request_stop()
+        executor = SingleThreadedExecutor() if num_threads == 1 else MultiThreadedExecutor(num_threads=num_threads)
+        executor.add_node(node)
+        (work or spin_until_stopped)(node, executor)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception as exc:  # noqa: BLE001 - a run-time failure: one line, exit 1
+        print(f'{name}: error: {exc}', file=sys.stderr)
+        rc = 1
+    finally:
+        try:
+            if executor is not None:
+                executor.shutdown(timeout_sec=1.0)
+            if node is not None:
+                node.close()
+                node.destroy_node()
+        except KeyboardInterrupt:
+            pass
+        except Exception as exc:  # noqa: BLE001 - never a traceback on the way out
+            print(f'{name}: error during shutdown: {exc}', file=sys.stderr)
+            rc = rc or 1
+        finally:
+            rclpy.try_shutdown()
+            stopper.cancel()
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+    return rc

@@ -1,0 +1,200 @@
+"""The drive of a simulated swimmer (no ROS): a validated periodic gait and its blending.
+
+``gait_from_samples`` validates one period of samples of the driven joint (names, strictly
+increasing times, periodicity, finiteness, |alpha1| <= parameters.MAX_JOINT_ANGLE, period in
+parameters.PERIOD_RANGE) and gives a :class:`Gait`: exact trigonometric interpolation of
+uniformly sampled gaits, a periodic cubic spline otherwise.  :class:`Drive` places a gait in
+simulation time and blends it in from the running drive (C2 smooth).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from passive_swimmer_ros.parameters import MAX_JOINT_ANGLE, PERIOD_RANGE
+
+from . import fourier
+
+ACTIVE, PASSIVE = 'alpha1', 'alpha2'
+
+# ============================================================================================
+# Gait: validation and a smooth periodic drive
+# ============================================================================================
+
+class GaitError(ValueError):
+    """A gait message that violates the model (the reason is logged, the old gait kept)."""
+
+
+CLOSE_TOL = 1e-4     # rad: last point equal to the first -> the endpoint t = T is included
+
+
+@dataclass
+class Gait:
+    """The drive alpha1(t), periodic with ``period``; t = 0 is the first point of the message."""
+
+    period: float
+    times: np.ndarray            # one period, endpoint excluded, starting at 0
+    positions: np.ndarray        # alpha1 at times
+    kind: str                    # 'fourier' (uniform samples) | 'spline'
+    coefficients: np.ndarray     # Fourier c0,c1,s1,... (exact for 'fourier', a fit for 'spline')
+    ignored: tuple = ()          # joints of the message that the simulator does not drive
+    _spline: object = None
+
+    def __post_init__(self):
+        if self.kind == 'spline':
+            from scipy.interpolate import CubicSpline
+            t = np.append(self.times, self.period)
+            p = np.append(self.positions, self.positions[0])
+            self._spline = CubicSpline(t, p, bc_type='periodic')
+
+    def __call__(self, t):
+        """alpha1 and d alpha1/dt at times t (s since the gait's phase 0)."""
+        t = np.asarray(t, float)
+        if self.kind == 'fourier':
+            a, da = fourier.evaluate_at(self.coefficients, np.mod(t / self.period, 1.0))
+            return a, da / self.period
+        tt = np.mod(t, self.period)
+        return self._spline(tt), self._spline(tt, 1)
+
+
+def _uniform(dt: np.ndarray) -> bool:
+    return bool(np.all(np.abs(dt - dt.mean()) <= 1e-6 * dt.mean()))
+
+
+def gait_from_samples(joint_names, times, positions) -> Gait:
+    """Validate a trajectory (joint names, time_from_start [s], positions (n, joints))."""
+    names = [str(n) for n in joint_names]
+    if not names:
+        raise GaitError('no joint names')
+    if len(set(names)) != len(names):
+        raise GaitError(f'duplicate joint names {names}')
+    unknown = [n for n in names if n not in (ACTIVE, PASSIVE)]
+    if unknown or ACTIVE not in names:
+        raise GaitError(f"joint names {names}: expected ['{ACTIVE}'] or ['{ACTIVE}', '{PASSIVE}'] "
+                        f"('{ACTIVE}' is driven; '{PASSIVE}' is passive and ignored if given)")
+    t = np.asarray(times, float)
+    if t.size < 4:
+        raise GaitError(f'a gait needs at least 4 points over one period (got {t.size})')
+    rows = [list(p) for p in positions]
+    for k, p in enumerate(rows):
+        if len(p) != len(names):
+            raise GaitError(f'point {k} has {len(p)} positions for {len(names)} joint names')
+    pos = np.asarray(rows, float)[:, names.index(ACTIVE)]
+    if not np.all(np.isfinite(pos)) or not np.all(np.isfinite(t)):
+        raise GaitError('positions and times must be finite')
+    if np.any(t < 0):
+        raise GaitError('time_from_start must be >= 0')
+    dt = np.diff(t)
+    if np.any(dt <= 0):
+        k = int(np.argmax(dt <= 0)) + 1
+        raise GaitError(f'time_from_start must increase strictly (point {k}: {t[k]:.9g} s after '
+                        f'{t[k - 1]:.9g} s)')
+    t = t - t[0]
+    jump = abs(pos[-1] - pos[0])
+    if jump <= CLOSE_TOL:
+        period = float(t[-1])
+        t, pos = t[:-1], pos[:-1]
+    else:
+        step = float(np.max(np.abs(np.diff(pos))))
+        if _uniform(dt) and jump <= 1.5 * step:
+            period = float(t[-1] + dt.mean())
+        else:
+            raise GaitError(f'not periodic: the last position {pos[-1]:.6g} rad differs from the first '
+                            f'{pos[0]:.6g} rad by {jump:.3g} rad; send one period with the endpoint '
+                            f'(t = T, same position as t = 0) or uniformly sampled without it')
+    if not (PERIOD_RANGE[0] <= period <= PERIOD_RANGE[1]):
+        raise GaitError(f'period {period:.6g} s out of range [{PERIOD_RANGE[0]:g}, {PERIOD_RANGE[1]:g}] s')
+    if t.size < 3:
+        raise GaitError('a gait needs at least 3 distinct points per period')
+    _check_amplitude(pos, 'the samples')
+    if _uniform(np.diff(np.append(t, period))):
+        n = t.size
+        order = (n - 1) // 2
+        c = fourier.fit(pos, order)
+        amp = np.hypot(c[1::2], c[2::2])
+        keep = np.nonzero(amp > 1e-12 * max(1.0, float(np.max(np.abs(pos)))))[0]
+        order = int(keep[-1]) + 1 if keep.size else 0
+        coeffs = c[:2 * order + 1]
+        if order == 0:
+            raise GaitError('the gait does not move the active joint (constant alpha1)')
+        gait = Gait(period, t, pos, 'fourier', coeffs, tuple(n for n in names if n != ACTIVE))
+        _check_amplitude(gait(np.arange(8 * n) / (8 * n) * period)[0], 'its Fourier interpolation')
+        return gait
+    g = Gait(period, t, pos, 'spline', np.zeros(1), tuple(n for n in names if n != ACTIVE))
+    resampled, _ = g(np.arange(256) / 256 * period)
+    _check_amplitude(resampled, 'its periodic spline')
+    g.coefficients = fourier.fit(resampled, 16)
+    if np.ptp(pos) == 0:
+        raise GaitError('the gait does not move the active joint (constant alpha1)')
+    return g
+
+
+def _check_amplitude(alpha1: np.ndarray, what: str) -> None:
+    peak = float(np.max(np.abs(alpha1)))
+    if peak > MAX_JOINT_ANGLE * (1 + 1e-9):
+        raise GaitError(f'|{ACTIVE}| reaches {peak:.6g} rad in {what}: beyond {MAX_JOINT_ANGLE:.6g} rad '
+                        f'a link folds through its neighbour')
+
+
+def _smoothstep(u):
+    """C2 step 0 -> 1 on [0, 1] and its derivative."""
+    u = np.clip(u, 0.0, 1.0)
+    return u ** 3 * (10 - 15 * u + 6 * u * u), 30 * u * u * (1 - u) ** 2
+
+
+class Drive:
+    """alpha1(t) in simulation time: ``gait`` with its phase 0 at ``t_start``, optionally blended
+    from an older drive over [blend_start, blend_start + transition] (blend_start >= t_start
+    when the new gait joins at a later phase)."""
+
+    def __init__(self, gait: Gait, t_start: float, previous: 'Drive | None' = None, transition: float = 0.0,
+                 blend_start: float | None = None):
+        self.gait = gait
+        self.t_start = float(t_start)
+        self.previous = previous if (previous is not None and transition > 0) else None
+        self.transition = float(transition) if self.previous is not None else 0.0
+        self.blend_start = self.t_start if blend_start is None else float(blend_start)
+
+    @classmethod
+    def joining(cls, gait: Gait, t: float, previous: 'Drive', transition: float) -> 'Drive':
+        """The new gait joins the running drive at time t at the phase whose alpha1 and rate are
+        closest to the running drive's, then takes over over ``transition`` (C2 blend)."""
+        a0, da0 = (float(v[0]) for v in previous(np.array([t])))
+        tau = np.arange(1024) / 1024
+        a, da = gait(tau * gait.period)
+        w = transition / 4 if transition > 0 else 0.0
+        k = int(np.argmin((a - a0) ** 2 + (w * (da - da0)) ** 2))
+        return cls(gait, t - tau[k] * gait.period, previous=previous, transition=transition, blend_start=t)
+
+    @property
+    def blend_end(self) -> float:
+        return self.blend_start + self.transition
+
+    def first_boundary(self, t: float) -> float:
+        """The first phase-0 instant of the gait at or after t."""
+        T = self.gait.period
+        return self.t_start + math.ceil((t - self.t_start) / T - 1e-9) * T
+
+    def breakpoints(self):
+        return [self.blend_end] if self.previous is not None else []
+
+    def __call__(self, t):
+        t = np.asarray(t, float)
+        a, da = self.gait(t - self.t_start)
+        if self.previous is None:
+            return a, da
+        u = (t - self.blend_start) / self.transition
+        if np.all(u >= 1.0):
+            return a, da
+        a0, da0 = self.previous(t)
+        s, ds = _smoothstep(u)
+        ds = ds / self.transition
+        return a0 + s * (a - a0), da0 + s * (da - da0) + ds * (a - a0)
+
+    def simplify(self, t_now: float) -> 'Drive':
+        if self.previous is not None and t_now >= self.blend_end:
+            self.previous = None
+            self.transition = 0.0
+        return self
