@@ -27,7 +27,7 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1] / 'passive_swimmer_ros'   # the package folder
-sys.path.insert(0, str(ROOT))
+sys.path[:0] = [str(ROOT), str(ROOT / 'test')]      # the package, and the tests' loadgen and helpers
 
 
 def ros_env(domain: int) -> dict:
@@ -44,7 +44,8 @@ def ros_env(domain: int) -> dict:
 def run_case(rate: float, count: int, domain: int, workdir: Path, compression: str,
              queue_depth: int | None) -> dict:
     """One recorder + one loadgen; returns the figures."""
-    from passive_swimmer_ros.bag.loadgen import stamp_index
+    from loadgen import stamp_index
+
     from passive_swimmer_ros.bag.reader import BagReader
 
     env = ros_env(domain)
@@ -56,7 +57,7 @@ def run_case(rate: float, count: int, domain: int, workdir: Path, compression: s
         env=env, cwd=str(ROOT), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         loadgen = subprocess.run(
-            [sys.executable, '-m', 'passive_swimmer_ros.bag.loadgen', '--topic', 'joint_states',
+            [sys.executable, str(ROOT / 'test' / 'loadgen.py'), '--topic', 'joint_states',
              '--count', str(count), '--rate', str(rate), '--depth', '1000', '--wait-timeout', '60'],
             env=env, cwd=str(ROOT), capture_output=True, text=True, timeout=600)
         done = [line for line in loadgen.stdout.splitlines() if line.startswith('DONE')]
@@ -88,13 +89,15 @@ def run_case(rate: float, count: int, domain: int, workdir: Path, compression: s
 
 
 def main() -> int:
+    from ros_helpers import new_domain
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
     parser.add_argument('--rates', default='20000,30000,40000')
     parser.add_argument('--count', type=int, default=100_000)
     parser.add_argument('--compression', choices=('none', 'zstd'), default='none')
     parser.add_argument('--queue-depth', type=int, default=None,
                         help="recorder's subscription depth (default: the recorder's default)")
-    parser.add_argument('--domain', type=int, default=190)
+    parser.add_argument('--domain', type=int, default=None,
+                        help='ROS_DOMAIN_ID of every case (default: one claimed per case from the tests\' range)')
     args = parser.parse_args()
     rates = [float(r) for r in args.rates.split(',') if r.strip()]
     workdir = Path(tempfile.mkdtemp(prefix='bench_bag_'))
@@ -106,7 +109,8 @@ def main() -> int:
     try:
         cases = [('ceiling (flood)', 0.0)] + [(f'{r / 1000:g}k msg/s', r) for r in rates]
         for i, (label, rate) in enumerate(cases):
-            r = run_case(rate, args.count, args.domain + i, workdir, args.compression, args.queue_depth)
+            domain = args.domain if args.domain is not None else new_domain()
+            r = run_case(rate, args.count, domain, workdir, args.compression, args.queue_depth)
             print(f'{label:>16} {r["published"]:>9} {r["publish_rate"]:>10.0f} {r["recorded"]:>9} '
                   f'{r["lost"]:>5} {r["duplicates"]:>4} {r["record_rate"]:>10.0f} {r["mb"]:>7.2f} '
                   f'{r["mb_per_s"]:>6.2f}', flush=True)

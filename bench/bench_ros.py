@@ -21,16 +21,24 @@ from pathlib import Path
 
 import numpy as np
 
+from passive_swimmer_ros.nodes.qos import LATCHED_QOS, STREAM_QOS
+from passive_swimmer_ros.physics import drive as D
+from passive_swimmer_ros.physics import make_swimmer
+from passive_swimmer_ros.physics import simulation as S
+
 ROOT = Path(__file__).resolve().parents[1] / 'passive_swimmer_ros'   # the package folder
-sys.path.insert(0, str(ROOT / 'test'))
 
-from ros_helpers import NodeProcess, RosClient, new_domain  # noqa: E402
 
-from passive_swimmer_ros.physics import simulation as S  # noqa: E402
-from passive_swimmer_ros.nodes.qos import LATCHED_QOS, STREAM_QOS  # noqa: E402
-from passive_swimmer_ros.physics import make_swimmer  # noqa: E402
+def _test_helpers():
+    """test/ros_helpers.py (node processes and clients on loopback, claimed test domains)."""
+    sys.path.insert(0, str(ROOT / 'test'))
+    import ros_helpers
+    return ros_helpers
 
-DOMAIN = int(os.environ['PSR_BENCH_DOMAIN']) if os.environ.get('PSR_BENCH_DOMAIN') else new_domain()
+
+H = _test_helpers()
+NodeProcess, RosClient = H.NodeProcess, H.RosClient
+DOMAIN = int(os.environ['PSR_BENCH_DOMAIN']) if os.environ.get('PSR_BENCH_DOMAIN') else H.new_domain()
 SIM = 'passive_swimmer_ros.nodes.swimmer_simulator'
 OPT = 'passive_swimmer_ros.nodes.gait_optimizer'
 
@@ -56,13 +64,13 @@ def status_of(box):
 
 def bench_integrator(sw, res, sim_seconds=300.0):
     _, r, _ = res.sample(100)
-    g = S.gait_from_samples(['alpha1'], np.arange(100) / 100 * res.period, r[:, :1])
+    g = D.gait_from_samples(['alpha1'], np.arange(100) / 100 * res.period, r[:, :1])
     out = {}
     for integ, span, replay in (('collocation', sim_seconds, True), ('collocation, no replay', 30.0, False),
                                 ('dop853', 10.0, False)):
         sim = S.SwimmerSim(sw, integrator=integ.split(',')[0])
         sim.replay_enabled = replay
-        sim.start(S.Drive(g, 0.0), 0.0)
+        sim.start(D.Drive(g, 0.0), 0.0)
         t0 = time.perf_counter()
         sim.advance(span)
         out[integ] = span / (time.perf_counter() - t0)
@@ -206,8 +214,8 @@ def main():
     sv = bench_service()
     rtts = [x[0] for x in sv]
     walls = [x[1] for x in sv]
-    print(f"[4] ~/optimize_speed round trip: " + ', '.join(f'{r:.3f} s' for r in rtts)
-          + f" (optimizer's own wall time " + ', '.join(f'{w:.3f} s' for w in walls)
+    print("[4] ~/optimize_speed round trip: " + ', '.join(f'{r:.3f} s' for r in rtts)
+          + " (optimizer's own wall time " + ', '.join(f'{w:.3f} s' for w in walls)
           + f"; overhead median {np.median(np.array(rtts) - np.array(walls)) * 1e3:.1f} ms); "
           f"success {all(x[2] for x in sv)}")
 

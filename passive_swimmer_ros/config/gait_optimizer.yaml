@@ -1,7 +1,7 @@
 # Parameters of the gait_optimizer node (defaults).  Use with
 #   ros2 run passive_swimmer_ros gait_optimizer --ros-args --params-file config/gait_optimizer.yaml
 # Every parameter has a descriptor with its range: `ros2 param describe /gait_optimizer stiffness`.
-gait_optimizer:
+/**:                                 # any namespace and node name (-r __ns:=/robot1, __node:=...)
   ros__parameters:
     swimmer: purcell                 # purcell | tlink
     stiffness: 0.01                  # passive joint spring k (> 0)

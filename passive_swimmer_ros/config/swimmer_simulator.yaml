@@ -1,7 +1,7 @@
 # Parameters of the swimmer_simulator node (defaults).  Use with
 #   ros2 run passive_swimmer_ros swimmer_simulator --ros-args --params-file config/swimmer_simulator.yaml \
 #       -r gait:=gait_optimizer/optimal_gait
-swimmer_simulator:
+/**:                                 # any namespace and node name (-r __ns:=/robot1, __node:=...)
   ros__parameters:
     # swimmer model: keep it equal to the optimizer's
     swimmer: purcell
@@ -13,8 +13,8 @@ swimmer_simulator:
     rate: 100.0                      # joint_states, pose, odom (and /clock) per simulated second
     real_time_factor: 1.0            # simulated s per wall s; 0 = as fast as possible
     publish_clock: false             # publish /clock (stamps then start at 0 s)
-    pose_rate: 0.0                   # pose and odom per simulated second (0 = every output)
-    marker_rate: 10.0                # markers per simulated second (0 = none)
+    pose_rate: 0.0                   # pose and odom per simulated second (a divisor of rate; 0 = every output)
+    marker_rate: 10.0                # markers per simulated second (a divisor of rate; 0 = none)
     world_frame: world
     body_frame: middle_link
     # initial state and gait handling
@@ -26,3 +26,4 @@ swimmer_simulator:
     # integration
     integrator: collocation          # collocation | dop853
     tolerance: 1.0e-09
+    integration_budget: 10.0         # wall s per output batch; beyond it: status ERROR, swim stopped

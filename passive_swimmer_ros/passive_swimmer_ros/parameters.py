@@ -6,7 +6,7 @@ Node descriptors (``nodes``), CLI flags and the bring-up's options are built fro
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -150,4 +150,39 @@ OPTIMIZER_PARAMS = MODEL_PARAMS + (
     ParamSpec('waypoints', 100, 'Samples per period of the published ~/optimal_gait.', 'int',
               lo=16, hi=1024),
     ParamSpec('max_iterations', 200, 'Iteration limit of the optimizer.', 'int', lo=1, hi=100000),
+)
+
+_OPTIMIZER_SPEC = {s.name: s for s in OPTIMIZER_PARAMS}
+
+# The swimmer_simulator node: the model, output rates, pacing, initial state, integration.
+SIMULATOR_PARAMS = MODEL_PARAMS + (
+    ParamSpec('rate', 100.0, 'Output rate of joint_states, pose, odom (and /clock) in simulated '
+              'time (Hz).', 'double', lo=0.0, hi=10000.0, lo_open=True),
+    ParamSpec('real_time_factor', 1.0, 'Simulated seconds per wall-clock second; 0 = as fast as '
+              'possible.', 'double', lo=0.0, hi=1e6),
+    ParamSpec('publish_clock', False, 'Publish rosgraph_msgs/Clock on /clock (stamps then start '
+              'at 0 s).', 'bool'),
+    ParamSpec('pose_rate', 0.0, 'Rate of pose and odom (Hz of simulated time, a divisor of rate; '
+              '0 = every output, i.e. rate).', 'double', lo=0.0, hi=10000.0),
+    ParamSpec('marker_rate', 10.0, 'Rate of the markers (Hz of simulated time, a divisor of rate; '
+              '0 = no markers).', 'double', lo=0.0, hi=10000.0),
+    ParamSpec('initial_pose', [0.0, 0.0, 0.0], 'World pose x, y, theta of the middle link when '
+              'the first gait starts (or after ~/reset).', 'double_array', lo=-1e6, hi=1e6, length=3),
+    ParamSpec('initial_shape', [0.0, 0.0], 'Initial joint angles alpha1, alpha2 (rad); alpha1 is '
+              'ignored (it follows the drive from the gait\'s first point).', 'double_array',
+              lo=-math.pi, hi=math.pi, length=2),
+    ParamSpec('transition_time', 1.0, 'A new gait is blended in over this time (s, C2 smooth) '
+              'from the running one.', 'double', lo=0.0, hi=1e4),
+    ParamSpec('max_cycles', 0, 'Stop (hold, stop publishing) after this many whole cycles of the '
+              'current gait; 0 = run forever.  A new gait or ~/reset restarts.', 'int', lo=0, hi=10 ** 9),
+    replace(_OPTIMIZER_SPEC['frame'], description='Body frame of the per-cycle displacement and speed in '
+            '~/status (compare with the optimizer in the same frame).'),
+    ParamSpec('integrator', 'collocation', 'collocation (adaptive Chebyshev collocation, fast) or '
+              'dop853 (scipy solve_ivp, slow reference).', 'string', choices=('collocation', 'dop853')),
+    ParamSpec('tolerance', 1e-9, 'Integration error tolerance (rad; position per body length).',
+              'double', lo=1e-13, hi=1e-3),
+    ParamSpec('integration_budget', 10.0, 'Wall seconds the integrator may spend on one output batch; '
+              'beyond it the swim stops with status ERROR.', 'double', lo=0.0, hi=3600.0, lo_open=True),
+    ParamSpec('world_frame', 'world', 'frame_id of pose, odom and markers.', 'string'),
+    ParamSpec('body_frame', 'middle_link', 'child_frame_id of odom (the middle link).', 'string'),
 )

@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from passive_swimmer_ros.bag import BagError, BagWriter, QosProfile, TopicInfo
-from passive_swimmer_ros.bag.analysis import analyze_bag, detect_period, format_report
+from passive_swimmer_ros.bag import BagWriter, QosProfile, TopicInfo
+from passive_swimmer_ros.analysis.recorded import RecordedSwimError, analyze_bag, detect_period, format_report
 from passive_swimmer_ros.bag.cli import main as bag_cli
 from test_bag_format import STORE, T0
 
@@ -131,13 +131,16 @@ def test_cli_analyze_json_and_png(swim, tmp_path, capsys):
     assert bag_cli(['analyze', str(swim), '--skip-cycles', '0']) == 0
     out = capsys.readouterr().out
     assert 'cycles analysed: 5' in out and 'rel. diff' in out
+    assert bag_cli(['analyze', str(swim), '--skip-cycles', '5']) == 2      # refused, not quietly capped
+    err = capsys.readouterr().err
+    assert err.count('\n') == 1 and 'leaves no cycle' in err and 'holds 5 complete' in err
 
 
 def test_analyze_errors_are_one_line(tmp_path, capsys):
     path = tmp_path / 'nopose'
     with BagWriter(path) as bag:
         bag.add_topic(TopicInfo('/joint_states', 'sensor_msgs/msg/JointState', (QosProfile(),)))
-    with pytest.raises(BagError, match='pose'):
+    with pytest.raises(RecordedSwimError, match='pose'):
         analyze_bag(path)
     assert bag_cli(['analyze', str(path)]) == 2
     err = capsys.readouterr().err

@@ -17,29 +17,32 @@ import subprocess
 import sys
 import textwrap
 import time
+from collections import defaultdict
 from pathlib import Path
 
 import pytest
+from loadgen import stamp_index
 from mcap.reader import make_reader
+from ros_helpers import NodeProcess, RosClient, assert_clean_exit, new_domain
 from rosbags.rosbag2 import Reader
+from test_bag_format import T0, make_bag, read_all_rosbags
 
 from passive_swimmer_ros.bag import BagError, BagReader
 from passive_swimmer_ros.bag.cli import main as bag_cli
-from passive_swimmer_ros.bag.loadgen import stamp_index
 from passive_swimmer_ros.bag.repair import bag_files
-from ros_helpers import NodeProcess, RosClient, assert_clean_exit
-from test_bag_format import T0, make_bag, read_all_rosbags
 
 pytestmark = pytest.mark.ros
 
 RECORDER = 'passive_swimmer_ros.nodes.bag_recorder'
 PLAYER = 'passive_swimmer_ros.nodes.bag_player'
-LOADGEN = 'passive_swimmer_ros.bag.loadgen'
-DOMAIN = {name: 150 + i for i, name in enumerate(
-    ['burst', 'replay', 'sigint', 'sigkill', 'bad', 'unknown', 'player', 'loop'])}
+LOADGEN = str(Path(__file__).with_name('loadgen.py'))      # a script of the tests, not of the package
+DOMAIN = defaultdict(new_domain)                              # one claimed test domain per case
 
 
 def start(module: str, domain: int, *args, ros_args=(), env_extra=None) -> NodeProcess:
+    if module == LOADGEN:
+        argv = [sys.executable, LOADGEN, *map(str, args)] + (['--ros-args', *ros_args] if ros_args else [])
+        return NodeProcess(argv, domain, name='loadgen', env_extra=env_extra)
     return NodeProcess.module(module, domain, ros_args=list(ros_args), args=[str(a) for a in args],
                               env_extra=env_extra)
 

@@ -7,7 +7,7 @@
 * :mod:`.analysis`: cycle-by-cycle speed, power, energy and efficiency of a recorded swim.
 * :mod:`.cli`: ``passive-swimmer bag info|repair`` and ``passive-swimmer analyze``.
 
-Nothing here imports rclpy except :mod:`.ros_interop` and :mod:`.loadgen` (the nodes' helpers).
+Nothing here imports rclpy except :mod:`.ros_interop` (the nodes' helpers).
 """
 from .errors import BagError
 from .metadata import BagMetadata, FileInfo, TopicInfo, read_metadata

@@ -132,13 +132,13 @@ def cmd_repair(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------------------------- analyze
 def cmd_analyze(args: argparse.Namespace) -> int:
-    from .analysis import analyze_bag, format_report, plot
+    from passive_swimmer_ros.analysis.recorded import RecordedSwimError, analyze_bag, format_report, plot
     try:
         result = analyze_bag(args.bag, joint_states=args.joint_states, pose=args.pose,
                              summary=args.summary, skip_cycles=args.skip_cycles,
                              keep_series=True)
         png = plot(result, args.png) if args.png else None
-    except BagError as exc:
+    except (BagError, RecordedSwimError) as exc:
         return _fail(str(exc))
     except OSError as exc:
         return _fail(f'cannot write {args.png}: {exc.strerror or exc}', EXIT_FAILURE)

@@ -15,9 +15,7 @@ from __future__ import annotations
 
 import argparse
 import ctypes
-import importlib.util
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -25,7 +23,9 @@ import time
 from datetime import datetime
 from pathlib import Path
 
-from passive_swimmer_ros.nodes.environment import ros_environment
+from passive_swimmer_ros.codec import SIMULATOR_STATUS_KEYS, dumps, read_values
+from passive_swimmer_ros.nodes.environment import ros_environment, session_domain
+from passive_swimmer_ros.parameters import OPTIMIZER_PARAMS, SIMULATOR_PARAMS, ParamSpec
 
 OBJECTIVES = {'speed': 'optimize_speed', 'efficiency': 'optimize_efficiency',
               'fully-actuated': 'optimize_fully_actuated'}
@@ -33,10 +33,38 @@ RECORDED_TOPICS = ['/joint_states', '/pose', '/odom', '/markers', '/gait_optimiz
                    '/gait_optimizer/fourier_coefficients', '/gait_optimizer/summary', '/gait_optimizer/progress',
                    '/swimmer_simulator/status', '/rosout']
 DEFAULT_RTF = 20.0
+SUMMARY_SIMULATION_KEYS = ('mean_over_cycles', 'cycle_speeds', 'last_cycle_displacement', 'frame')
 
 
 class BringupError(RuntimeError):
     pass
+
+
+OPTIMIZER_SPEC = {s.name: s for s in OPTIMIZER_PARAMS}
+SIMULATOR_SPEC = {s.name: s for s in SIMULATOR_PARAMS}
+
+
+def _checked(spec: ParamSpec):
+    """An argparse type: the value as the node parameter would take it, or the table's reason."""
+    def convert(text: str):
+        try:
+            value = int(text) if spec.kind == 'int' else float(text) if spec.kind == 'double' else text
+        except ValueError:
+            raise argparse.ArgumentTypeError(f'{spec.name} must be {spec.allowed()} (got {text!r})') from None
+        value, err = spec.check(value)
+        if err:
+            raise argparse.ArgumentTypeError(err)
+        return value
+    convert.__name__ = spec.kind
+    return convert
+
+
+def _option(ap, flag: str, spec: ParamSpec, default=None, what: str = ''):
+    """A bring-up option of a node parameter: type, range, choices and default from the table."""
+    default = spec.default if default is None else default
+    extra = f' ({spec.allowed()}; default {default:g})' if isinstance(default, float) else \
+        f' ({spec.allowed()}; default {default})'
+    ap.add_argument(flag, type=_checked(spec), default=default, help=(what or spec.description) + extra)
 
 
 def parse_args(argv):
@@ -44,51 +72,38 @@ def parse_args(argv):
         prog='passive_swimmer_bringup',
         description='Run the gait optimizer, the swimmer simulator and the bag recorder together: '
                     'optimize a gait, swim it for a few cycles, record everything, print a summary.')
-    ap.add_argument('--swimmer', default='purcell', choices=('purcell', 'tlink'), help='default purcell')
+    _option(ap, '--swimmer', OPTIMIZER_SPEC['swimmer'], what='swimmer geometry')
     ap.add_argument('--objective', default='speed', choices=tuple(OBJECTIVES),
                     help='gait to optimize (default speed); fully-actuated gaits are swum with alpha2 passive')
-    ap.add_argument('--stiffness', type=float, default=0.01, help='passive joint stiffness k (> 0; default 0.01)')
+    _option(ap, '--stiffness', OPTIMIZER_SPEC['stiffness'], what='passive joint stiffness k')
     ap.add_argument('--cycles', type=int, default=5, help='whole gait cycles to simulate (default 5)')
     ap.add_argument('--output', default=None,
                     help='output directory (default out/bringup-YYYYmmdd-HHMMSS; must not exist or be empty)')
-    ap.add_argument('--real-time-factor', type=float, default=DEFAULT_RTF,
-                    help=f'simulated seconds per wall second (default {DEFAULT_RTF:g}; 0 = as fast as possible, '
-                         'which can outrun the recorder on long gaits)')
-    ap.add_argument('--rate', type=float, default=100.0, help='simulator output rate in Hz (default 100)')
-    ap.add_argument('--frame', default='com-mean', choices=('middle', 'com-mean', 'min-perturbation'),
-                    help='body frame of displacement and speed (default com-mean)')
-    ap.add_argument('--fourier-order', type=int, default=4, help='harmonics of the drive (1..8, default 4)')
-    ap.add_argument('--joint-limit', type=float, default=2.0, help='joint limit in rad (default 2.0)')
+    _option(ap, '--real-time-factor', SIMULATOR_SPEC['real_time_factor'], DEFAULT_RTF,
+            'simulated seconds per wall second (0 = as fast as possible, which can outrun the recorder '
+            'on long gaits)')
+    _option(ap, '--rate', SIMULATOR_SPEC['rate'], what='simulator output rate in Hz')
+    _option(ap, '--frame', OPTIMIZER_SPEC['frame'], what='body frame of displacement and speed')
+    _option(ap, '--fourier-order', OPTIMIZER_SPEC['fourier_order'], what='harmonics of the drive')
+    _option(ap, '--joint-limit', OPTIMIZER_SPEC['joint_limit'], what='joint limit in rad')
     ap.add_argument('--no-record', action='store_true', help='do not start the bag recorder')
     ap.add_argument('--domain-id', type=int, default=None,
-                    help='ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else one derived from the process id)')
+                    help='ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else one of the session range, see '
+                         'nodes/environment.py)')
     ap.add_argument('--timeout', type=float, default=300.0, help='limit for the optimization in s (default 300)')
     ap.add_argument('--json', action='store_true', help='print the summary as JSON instead of a table')
     a = ap.parse_args(argv)
-    if not (a.stiffness > 0 and a.stiffness < 1e6):
-        ap.error(f'--stiffness must be > 0 (got {a.stiffness:g})')
-    if a.cycles < 1:
-        ap.error(f'--cycles must be >= 1 (got {a.cycles})')
-    if a.real_time_factor < 0:
-        ap.error(f'--real-time-factor must be >= 0 (got {a.real_time_factor:g})')
-    if not (0 < a.rate <= 10000):
-        ap.error(f'--rate must be in (0, 10000] Hz (got {a.rate:g})')
-    if not (1 <= a.fourier_order <= 8):
-        ap.error(f'--fourier-order must be in 1..8 (got {a.fourier_order})')
-    if not (0 < a.joint_limit <= 3.141592653589793):
-        ap.error(f'--joint-limit must be in (0, pi] (got {a.joint_limit:g})')
+    if not 1 <= a.cycles <= SIMULATOR_SPEC['max_cycles'].hi:
+        ap.error(f'--cycles must be in 1..{SIMULATOR_SPEC["max_cycles"].hi} (got {a.cycles})')
+    if not 0 < a.timeout <= 1e6:
+        ap.error(f'--timeout must be in (0, 1e6] s (got {a.timeout:g})')
     if a.domain_id is not None and not (0 <= a.domain_id <= 232):
         ap.error(f'--domain-id must be in 0..232 (got {a.domain_id})')
     return a
 
 
 def _domain(args) -> int:
-    if args.domain_id is not None:
-        return args.domain_id
-    env = os.environ.get('ROS_DOMAIN_ID', '').strip()
-    if env.isdigit():
-        return int(env)
-    return 101 + os.getpid() % 100
+    return args.domain_id if args.domain_id is not None else session_domain()
 
 
 def _die_with_parent():
@@ -140,14 +155,12 @@ class Child:
 
 
 def _status_values(msg) -> dict:
-    return {kv.key: kv.value for kv in msg.values}
+    """The decoded key/values of a DiagnosticStatus (the package's one codec)."""
+    return read_values(msg.values)
 
 
-def _num(v, default=float('nan')):
-    try:
-        return float(v)
-    except (TypeError, ValueError):
-        return default
+def _num(v, default=float('nan')) -> float:
+    return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else default
 
 
 class Bringup:
@@ -173,10 +186,7 @@ class Bringup:
     def start_children(self):
         a = self.args
         model = ['-p', f'swimmer:={a.swimmer}', '-p', f'stiffness:={float(a.stiffness)!r}']
-        record = not a.no_record and importlib.util.find_spec('passive_swimmer_ros.nodes.bag_recorder') is not None
-        if not a.no_record and not record:
-            self.say('bag recorder not installed (passive_swimmer_ros.nodes.bag_recorder missing): running without a bag')
-        if record:
+        if not a.no_record:
             topics = '[' + ', '.join(f"'{t}'" for t in RECORDED_TOPICS) + ']'
             self.children['bag_recorder'] = Child('bag_recorder', 'passive_swimmer_ros.nodes.bag_recorder',
                                                   ['-p', f'output:={self.bag_dir}', '-p', f'topics:={topics}'],
@@ -319,29 +329,13 @@ class Bringup:
     # ------------------------------------------------------------------ summary
     def summarise(self, opt, sim, message, t_opt, wall, codes) -> dict:
         a = self.args
-        js = lambda v: json.loads(v) if v not in (None, '') else None  # noqa: E731
-        def parse(v):
-            if v[:1] in '[{':
-                return js(v)
-            if v in ('true', 'false'):
-                return v == 'true'
-            return _num(v) if _is_number(v) else v
-        optimizer = {k: parse(v) for k, v in opt.items()}
-        simulated = {
-            'cycles': int(_num(sim.get('cycles_completed'), 0)),
-            'mean_over_cycles': js(sim.get('mean_over_cycles')),
-            'mean_speed': _num(sim.get('mean_speed')),
-            'mean_average_power': _num(sim.get('mean_average_power')),
-            'mean_efficiency': _num(sim.get('mean_efficiency')),
-            'cycle_speeds': js(sim.get('cycle_speeds')),
-            'last_cycle_displacement': js(sim.get('last_cycle_displacement')),
-            'predicted_speed': _num(sim.get('predicted_speed')),
-            'predicted_average_power': _num(sim.get('predicted_average_power')),
-            'predicted_efficiency': _num(sim.get('predicted_efficiency')),
-            'speed_error_percent': _num(sim.get('speed_error_percent')),
-            'achieved_real_time_factor': _num(sim.get('achieved_real_time_factor')),
-            'frame': sim.get('frame'),
-        }
+        optimizer = dict(opt)
+        simulated = {k: sim.get(k) for k in SIMULATOR_STATUS_KEYS if k in SUMMARY_SIMULATION_KEYS}
+        simulated['cycles'] = int(_num(sim.get('cycles_completed'), 0))
+        for k in ('mean_speed', 'mean_average_power', 'mean_efficiency', 'predicted_speed',
+                  'predicted_average_power', 'predicted_efficiency', 'speed_error_percent',
+                  'achieved_real_time_factor'):
+            simulated[k] = _num(sim.get(k))
         bag = self._bag_info()
         summary = {
             'swimmer': a.swimmer, 'objective': a.objective, 'stiffness': a.stiffness, 'frame': a.frame,
@@ -351,7 +345,7 @@ class Bringup:
             'output': str(self.out), 'summary_json': str(self.out / 'summary.json'), 'logs': str(self.logs),
             'exit_codes': codes,
         }
-        (self.out / 'summary.json').write_text(json.dumps(summary, indent=2, default=str) + '\n')
+        (self.out / 'summary.json').write_text(dumps(summary, indent=2) + '\n')
         return summary
 
     def _bag_info(self):
@@ -369,14 +363,6 @@ class Bringup:
             except Exception as exc:  # noqa: BLE001
                 info['error'] = f'could not read metadata.yaml: {exc}'
         return info
-
-
-def _is_number(v) -> bool:
-    try:
-        float(v)
-        return True
-    except (TypeError, ValueError):
-        return False
 
 
 def print_table(s: dict):
@@ -447,7 +433,7 @@ def main(args=None) -> int:
         b.stop_children()
         return 1
     if a.json:
-        print(json.dumps(summary, indent=2, default=str))
+        print(dumps(summary, indent=2))
     else:
         print_table(summary)
     return 0

@@ -52,54 +52,20 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
+from passive_swimmer_ros.analysis.cycles import cycle_figures
 from passive_swimmer_ros.nodes.diagnostics import ERROR, OK, WARN, status_message
 from passive_swimmer_ros.nodes.qos import INPUT_QOS, LATCHED_QOS, STREAM_QOS
 from passive_swimmer_ros.nodes.ros_parameters import ParameterSet, format_parameters
 from passive_swimmer_ros.nodes.runner import RunnableNode, run_node
 from passive_swimmer_ros.nodes.sim_output import SimOutput
-from passive_swimmer_ros.parameters import MODEL_PARAMS, ParamSpec, model_error, model_from
+from passive_swimmer_ros.parameters import MODEL_PARAMS, SIMULATOR_PARAMS, model_error, model_from
 from passive_swimmer_ros.physics import evaluate_gait, make_frame
-from passive_swimmer_ros.physics.frames import FRAMES
 from passive_swimmer_ros.physics.reconstruction import se2_between, se2_compose
 from passive_swimmer_ros.physics.drive import Drive, Gait, GaitError, gait_from_samples
 from passive_swimmer_ros.physics.simulation import IntegrationError, SwimmerSim
 
 NODE_NAME = 'swimmer_simulator'
 FRAME_ID = re.compile(r'^[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*$')
-
-SIM_PARAMS = MODEL_PARAMS + (
-    ParamSpec('rate', 100.0, 'Output rate of joint_states, pose, odom (and /clock) in simulated '
-              'time (Hz).', 'double', lo=0.0, hi=10000.0, lo_open=True),
-    ParamSpec('real_time_factor', 1.0, 'Simulated seconds per wall-clock second; 0 = as fast as '
-              'possible.', 'double', lo=0.0, hi=1e6),
-    ParamSpec('publish_clock', False, 'Publish rosgraph_msgs/Clock on /clock (stamps then start '
-              'at 0 s).', 'bool'),
-    ParamSpec('pose_rate', 0.0, 'Rate of pose and odom (Hz of simulated time, a divisor of rate; '
-              '0 = every output, i.e. rate).', 'double', lo=0.0, hi=10000.0),
-    ParamSpec('marker_rate', 10.0, 'Rate of the markers (Hz of simulated time, a divisor of rate; '
-              '0 = no markers).', 'double', lo=0.0, hi=10000.0),
-    ParamSpec('initial_pose', [0.0, 0.0, 0.0], 'World pose x, y, theta of the middle link when '
-              'the first gait starts (or after ~/reset).', 'double_array', lo=-1e6, hi=1e6, length=3),
-    ParamSpec('initial_shape', [0.0, 0.0], 'Initial joint angles alpha1, alpha2 (rad); alpha1 is '
-              'ignored (it follows the drive from the gait\'s first point).', 'double_array',
-              lo=-math.pi, hi=math.pi, length=2),
-    ParamSpec('transition_time', 1.0, 'A new gait is blended in over this time (s, C2 smooth) '
-              'from the running one.', 'double', lo=0.0, hi=1e4),
-    ParamSpec('max_cycles', 0, 'Stop (hold, stop publishing) after this many whole cycles of the '
-              'current gait; 0 = run forever.  A new gait or ~/reset restarts.', 'int', lo=0, hi=10 ** 9),
-    ParamSpec('frame', 'com-mean', 'Body frame of the per-cycle displacement and speed in '
-              '~/status (compare with the optimizer in the same frame).', 'string',
-              choices=FRAMES),
-    ParamSpec('integrator', 'collocation', 'collocation (adaptive Chebyshev collocation, fast) or '
-              'dop853 (scipy solve_ivp, slow reference).', 'string', choices=('collocation', 'dop853')),
-    ParamSpec('tolerance', 1e-9, 'Integration error tolerance (rad; position per body length).',
-              'double', lo=1e-13, hi=1e-3),
-    ParamSpec('integration_budget', 10.0, 'Wall seconds the integrator may spend on one output batch; '
-              'beyond it the swim stops with status ERROR.', 'double', lo=0.0, hi=3600.0, lo_open=True),
-    ParamSpec('world_frame', 'world', 'frame_id of pose, odom and markers.', 'string'),
-    ParamSpec('body_frame', 'middle_link', 'child_frame_id of odom (the middle link).', 'string'),
-)
-
 
 def divisor_steps(rate: float, sub_rate: float, name: str) -> tuple[int, str | None]:
     """Output steps between two messages of a topic at ``sub_rate`` (0: every step / none)."""
@@ -167,12 +133,12 @@ ROS 2 node '{NODE_NAME}': simulates the passive swimmer following the gait on `g
 Publishes joint_states, pose, odom, markers, ~/status and /clock (publish_clock).
 Service ~/reset (std_srvs/Trigger): back to the initial pose and shape, restart the gait.
 Parameters:
-{format_parameters(SIM_PARAMS)}"""
+{format_parameters(SIMULATOR_PARAMS)}"""
 
 class SwimmerSimulatorNode(RunnableNode):
     def __init__(self, node_name: str = NODE_NAME, **kwargs):
         super().__init__(node_name, **kwargs)
-        self.params = ParameterSet(self, SIM_PARAMS, cross_check=simulator_params_error,
+        self.params = ParameterSet(self, SIMULATOR_PARAMS, cross_check=simulator_params_error,
                                    on_change=self._on_change)
         p = self.params.values
         self.sw = model_from(p)
@@ -554,13 +520,11 @@ class SwimmerSimulatorNode(RunnableNode):
         for b in bounds:
             n = self.cycle['n'] + 1
             a = self.cycle['last']
-            d = se2_between(a['frame_pose'], b['frame_pose'])
-            dm = se2_between(a['pose'], b['pose'])
-            E = b['E'] - a['E']
-            rec = {'cycle': n, 'displacement': d.tolist(), 'displacement_middle': dm.tolist(),
-                   'speed': float(np.hypot(d[0], d[1]) / T), 'energy': float(E),
-                   'average_power': float(E / T), 'efficiency': float(abs(d[0]) / E) if E > 0 else 0.0,
-                   'alpha2_drift': float(abs(b['r'][1] - a['r'][1]))}
+            fig = cycle_figures(n, a['t'], T, a['frame_pose'], b['frame_pose'], b['E'] - a['E'])
+            rec = {'cycle': n, 'displacement': list(fig.displacement),
+                   'displacement_middle': se2_between(a['pose'], b['pose']).tolist(),
+                   'speed': fig.speed, 'energy': fig.energy, 'average_power': fig.average_power,
+                   'efficiency': fig.efficiency, 'alpha2_drift': float(abs(b['r'][1] - a['r'][1]))}
             self.cycle['history'].append(rec)
             self.cycle['last'] = b
             self.cycle['n'] = n

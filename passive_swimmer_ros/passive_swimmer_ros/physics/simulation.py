@@ -3,8 +3,9 @@
 The integration core of the ``swimmer_simulator`` node, usable from plain Python (the drive
 alpha1(t) is :mod:`.drive`): ``SwimmerSim``, which integrates the exact passive joint
 alpha2_dot = -(k alpha2 + M21 alpha1_dot) / M22 and the reconstruction g_dot = g xi
-(xi = -A(r) r_dot, middle-link frame) with an error-controlled integrator: adaptive Chebyshev collocation (Newton with the exact Jacobian, a posteriori error
-from the Chebyshev tail) or scipy's DOP853 as the reference; once alpha2 repeats within the
+(xi = -A(r) r_dot, middle-link frame) with an error-controlled integrator: adaptive Chebyshev
+collocation (Newton with the exact Jacobian, a posteriori error from the Chebyshev tail) or
+scipy's DOP853 as the reference; once alpha2 repeats within the
 tolerance the converged limit cycle is replayed exactly.
 """
 from __future__ import annotations

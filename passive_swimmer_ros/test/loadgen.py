@@ -1,6 +1,6 @@
 """Load generator for the recorder's tests and benchmark: numbered JointState bursts.
 
-``python -m passive_swimmer_ros.bag.loadgen --topic joint_states --count 20000 --rate 5000``
+``python test/loadgen.py --topic joint_states --count 20000 --rate 5000`` (not part of the package)
 publishes ``count`` sensor_msgs/JointState messages (raw CDR, joints alpha1/alpha2) whose
 ``header.stamp.sec`` is the message's index 0, 1, 2, ... (so a recording can be checked for
 gaps and duplicates), paced in batches to ``rate`` messages/s (0: as fast as possible).

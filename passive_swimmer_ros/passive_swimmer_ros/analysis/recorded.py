@@ -16,20 +16,20 @@ alpha1 to it), otherwise at upward crossings of alpha1 through its mean.  Only d
 last summary (mapped to simulation time through the joint_states' log times) is used, and the
 first ``skip_cycles`` complete cycles are left out (the blend into a newly received gait).
 
-Per cycle [t0, t0 + T]:
+Per cycle [t0, t0 + T] the figures are :func:`passive_swimmer_ros.analysis.cycles.cycle_figures`
+(the simulator's own ~/status uses the same function): displacement g = pose(t0)^-1 pose(t0 + T)
+in the middle-link frame at t0, speed = |(g_x, g_y)| / T, average power = E / T, efficiency =
+|g_x| / E, with E = integral of tau1 * alpha1_dot dt (the actuator's work; over a periodic cycle it
+equals the dissipated energy, the spring's work cancelling).
 
-* displacement g = pose(t0)^-1 pose(t0 + T) in the middle-link frame at t0 (x, y, theta);
-* speed = |(g_x, g_y)| / T;
-* energy E = integral of tau1 * alpha1_dot dt (the actuator's work; over a periodic cycle
-  it equals the dissipated energy, the spring's work cancelling);
-* average power = E / T;  efficiency = |g_x| / E (the optimizer's definition).
+Problems with the recording raise :class:`RecordedSwimError` (a ValueError) with the reason;
+a bag that cannot be read at all raises it too (with the reader's reason).
 
 Lengths are in body lengths (L, the model's total length), angles in rad, torque in c L^3/s
 (c = drag per unit length and speed), power in c L^3/s^2, energy in c L^3/s.
 """
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,13 +37,20 @@ from typing import Any
 
 import numpy as np
 
-from .errors import BagError
-from .reader import BagReader
+from passive_swimmer_ros.analysis.cycles import CycleFigures, cycle_figures, mean_figures, spread_figures
+from passive_swimmer_ros.bag.errors import BagError
+from passive_swimmer_ros.bag.reader import BagReader
+from passive_swimmer_ros.codec import decode_value
+from passive_swimmer_ros.physics import fourier
 
 JOINT_STATE_TYPE = 'sensor_msgs/msg/JointState'
 POSE_TYPE = 'geometry_msgs/msg/PoseStamped'
 SUMMARY_TYPE = 'diagnostic_msgs/msg/DiagnosticStatus'
 COMPARED_KEYS = ('speed', 'energy', 'average_power', 'efficiency')
+
+
+class RecordedSwimError(ValueError):
+    """A recorded swim cannot be analysed; the message says why."""
 
 
 @dataclass
@@ -60,28 +67,13 @@ class Series:
 
 
 @dataclass
-class Cycle:
-    index: int
-    t_start: float
-    t_end: float
-    displacement: list[float]          # g_x, g_y, g_theta (middle-link frame at t_start)
-    speed: float
-    energy: float
-    average_power: float
-    efficiency: float
-
-    def to_dict(self) -> dict[str, Any]:
-        return dict(vars(self))
-
-
-@dataclass
 class SwimAnalysis:
     bag: str
     topics: dict[str, str | None]
     period: float
     period_source: str
     phase_source: str
-    cycles: list[Cycle]
+    cycles: list[CycleFigures]
     skipped_cycles: int
     window: tuple[float, float]
     summary: dict[str, Any] = field(default_factory=dict)
@@ -91,19 +83,11 @@ class SwimAnalysis:
 
     @property
     def mean(self) -> dict[str, Any]:
-        if not self.cycles:
-            return {}
-        out = {k: float(np.mean([getattr(c, k) for c in self.cycles]))
-               for k in ('speed', 'energy', 'average_power', 'efficiency')}
-        out['displacement'] = np.mean([c.displacement for c in self.cycles], axis=0).tolist()
-        return out
+        return mean_figures(self.cycles)
 
     @property
     def spread(self) -> dict[str, float]:
-        if len(self.cycles) < 2:
-            return {}
-        return {k: float(np.std([getattr(c, k) for c in self.cycles], ddof=1))
-                for k in ('speed', 'energy', 'average_power', 'efficiency')}
+        return spread_figures(self.cycles)
 
     @property
     def predictions(self) -> dict[str, float]:
@@ -142,7 +126,7 @@ class SwimAnalysis:
         return {'bag': self.bag, 'topics': self.topics, 'period': self.period,
                 'period_source': self.period_source, 'phase_source': self.phase_source,
                 'window': list(self.window), 'skipped_cycles': self.skipped_cycles,
-                'cycles': [c.to_dict() for c in self.cycles], 'mean': self.mean, 'std': self.spread,
+                'cycles': [_cycle_dict(c) for c in self.cycles], 'mean': self.mean, 'std': self.spread,
                 'summary': {k: v for k, v in self.summary.items() if not isinstance(v, np.ndarray)},
                 'comparison': self.comparison, 'notes': list(self.notes),
                 'units': {'length': 'L (body length)', 'angle': 'rad', 'time': 's',
@@ -150,22 +134,27 @@ class SwimAnalysis:
 
 
 # ---------------------------------------------------------------------------------- topics
+def _cycle_dict(c: CycleFigures) -> dict[str, Any]:
+    return {'index': c.index, 't_start': c.t_start, 't_end': c.t_end, 'displacement': list(c.displacement),
+            'speed': c.speed, 'energy': c.energy, 'average_power': c.average_power, 'efficiency': c.efficiency}
+
+
 def _pick_topic(reader: BagReader, suffix: str, type_name: str, explicit: str | None,
                 required: bool) -> str | None:
     topics = {t.name: t.type for t, _ in reader.topics}
     if explicit:
         name = explicit if explicit.startswith('/') else '/' + explicit
         if name not in topics:
-            raise BagError(f'topic {name} is not in the bag (recorded: {", ".join(sorted(topics))})')
+            raise RecordedSwimError(f'topic {name} is not in the bag (recorded: {", ".join(sorted(topics))})')
         if topics[name] != type_name:
-            raise BagError(f'topic {name} has type {topics[name]}, expected {type_name}')
+            raise RecordedSwimError(f'topic {name} has type {topics[name]}, expected {type_name}')
         return name
     matches = sorted((n for n, t in topics.items() if t == type_name and
                       (n == '/' + suffix or n.endswith('/' + suffix))),
                      key=lambda n: ('gait_optimizer' not in n, n.count('/'), n))
     if not matches:
         if required:
-            raise BagError(f'no {type_name} topic named .../{suffix} in {reader.path} '
+            raise RecordedSwimError(f'no {type_name} topic named .../{suffix} in {reader.path} '
                            f'(recorded: {", ".join(sorted(topics)) or "none"})')
         return None
     return matches[0]
@@ -180,10 +169,8 @@ def _yaw(q) -> float:
 
 
 def _parse_value(text: str) -> Any:
-    try:
-        value = json.loads(text)
-    except (TypeError, ValueError):
-        return text
+    """A summary value through the package's codec; numeric lists as float arrays."""
+    value = decode_value(text)
     if isinstance(value, list):
         try:
             return np.asarray(value, dtype=float)
@@ -224,10 +211,10 @@ def load(reader: BagReader, joint_states: str, pose: str, summary: str | None):
             if status.level == 0:      # DiagnosticStatus.OK: a successful optimization
                 summaries.append((msg.log_time, {kv.key: _parse_value(kv.value) for kv in status.values}))
     if len(t) < 10:
-        raise BagError(f'{joint_states} has {len(t)} usable messages (position, velocity and effort '
+        raise RecordedSwimError(f'{joint_states} has {len(t)} usable messages (position, velocity and effort '
                        f'of alpha1 and alpha2 are needed); too few to analyse')
     if len(pose_t) < 2:
-        raise BagError(f'{pose} has {len(pose_t)} messages; too few to analyse')
+        raise RecordedSwimError(f'{pose} has {len(pose_t)} messages; too few to analyse')
     order = np.argsort(t, kind='stable')
     pose_order = np.argsort(pose_t, kind='stable')
     xyt = np.asarray(pose_xyt)[pose_order]
@@ -240,13 +227,8 @@ def load(reader: BagReader, joint_states: str, pose: str, summary: str | None):
 
 # ---------------------------------------------------------------------------------- period, phase
 def fourier_alpha(coefficients: np.ndarray, phase: np.ndarray) -> np.ndarray:
-    """c0 + sum_i c_i cos(2 pi i phase) + s_i sin(2 pi i phase); coefficients c0, c1, s1, c2, ..."""
-    c = np.asarray(coefficients, float)
-    out = np.full_like(np.asarray(phase, float), c[0])
-    for i in range(1, (len(c) - 1) // 2 + 1):
-        w = 2.0 * np.pi * i * phase
-        out = out + c[2 * i - 1] * np.cos(w) + c[2 * i] * np.sin(w)
-    return out
+    """The Fourier series c0, c1, s1, c2, ... at phases (physics.fourier)."""
+    return fourier.evaluate_at(coefficients, phase)[0]
 
 
 def detect_period(t: np.ndarray, x: np.ndarray) -> float:
@@ -257,21 +239,21 @@ def detect_period(t: np.ndarray, x: np.ndarray) -> float:
     y = np.interp(grid, t, x)
     y = y - y.mean()
     if not np.any(y):
-        raise BagError('alpha1 is constant: no gait to analyse')
+        raise RecordedSwimError('alpha1 is constant: no gait to analyse')
     spectrum = np.fft.rfft(y, 2 * n)
     acf = np.fft.irfft(spectrum * np.conj(spectrum))[:n] / (n - np.arange(n))   # unbiased
     acf /= acf[0]
     negative = np.nonzero(acf < 0)[0]
     if len(negative) == 0:
-        raise BagError('cannot detect the gait period: alpha1 does not oscillate within the recording')
+        raise RecordedSwimError('cannot detect the gait period: alpha1 does not oscillate within the recording')
     lag0, last = negative[0], n // 2
     if lag0 >= last:
-        raise BagError('cannot detect the gait period (record at least two cycles, or record the '
+        raise RecordedSwimError('cannot detect the gait period (record at least two cycles, or record the '
                        "optimizer's summary topic)")
     window = acf[lag0:last + 1]
     best = float(window.max())
     if best < 0.3:
-        raise BagError('cannot detect the gait period: alpha1 is not periodic enough (record the '
+        raise RecordedSwimError('cannot detect the gait period: alpha1 is not periodic enough (record the '
                        "optimizer's summary topic)")
     # the first local maximum that comes close to the best one (not a multiple of the period)
     local = np.nonzero((window[1:-1] >= window[:-2]) & (window[1:-1] >= window[2:]) &
@@ -323,7 +305,7 @@ def phase_origin_from_crossing(t: np.ndarray, alpha1: np.ndarray) -> float:
     """Time of the first upward crossing of alpha1 through its mean."""
     crossings = _upward_crossings(t, alpha1)
     if len(crossings) == 0:
-        raise BagError('alpha1 never crosses its mean upward: cannot find cycle starts')
+        raise RecordedSwimError('alpha1 never crosses its mean upward: cannot find cycle starts')
     return float(crossings[0])
 
 
@@ -340,30 +322,26 @@ def _integral(t: np.ndarray, y: np.ndarray, a: float, b: float) -> float:
     return float(np.trapezoid(yy, tt))
 
 
-def measure_cycle(series: Series, index: int, t0: float, period: float) -> Cycle:
+def measure_cycle(series: Series, index: int, t0: float, period: float) -> CycleFigures:
     t1 = t0 + period
-    p0, p1 = _pose_at(series, t0), _pose_at(series, t1)
-    c, s = math.cos(p0[2]), math.sin(p0[2])
-    dx, dy = p1[0] - p0[0], p1[1] - p0[1]
-    g = [c * dx + s * dy, -s * dx + c * dy, p1[2] - p0[2]]
     power = series.effort[:, 0] * series.alpha_dot[:, 0]
-    energy = _integral(series.t, power, t0, t1)
-    return Cycle(index=index, t_start=t0, t_end=t1, displacement=[float(v) for v in g],
-                 speed=float(math.hypot(g[0], g[1]) / period), energy=energy,
-                 average_power=energy / period,
-                 efficiency=float(abs(g[0]) / energy) if energy > 0 else float('nan'))
+    return cycle_figures(index, t0, period, _pose_at(series, t0), _pose_at(series, t1),
+                         _integral(series.t, power, t0, t1))
 
 
 def analyze_bag(path: str | Path, *, joint_states: str | None = None, pose: str | None = None,
                 summary: str | None = None, skip_cycles: int = 1, keep_series: bool = False) -> SwimAnalysis:
-    """Analyse the swim recorded in ``path`` (bag directory or .mcap); BagError if impossible."""
+    """Analyse the swim recorded in ``path`` (bag directory or .mcap); RecordedSwimError if impossible."""
     if skip_cycles < 0:
-        raise BagError(f'skip_cycles must be >= 0 (got {skip_cycles})')
-    with BagReader(path) as reader:
-        js_topic = _pick_topic(reader, 'joint_states', JOINT_STATE_TYPE, joint_states, True)
-        pose_topic = _pick_topic(reader, 'pose', POSE_TYPE, pose, True)
-        summary_topic = _pick_topic(reader, 'summary', SUMMARY_TYPE, summary, summary is not None)
-        series, summaries = load(reader, js_topic, pose_topic, summary_topic)
+        raise RecordedSwimError(f'skip_cycles must be >= 0 (got {skip_cycles})')
+    try:
+        with BagReader(path) as reader:
+            js_topic = _pick_topic(reader, 'joint_states', JOINT_STATE_TYPE, joint_states, True)
+            pose_topic = _pick_topic(reader, 'pose', POSE_TYPE, pose, True)
+            summary_topic = _pick_topic(reader, 'summary', SUMMARY_TYPE, summary, summary is not None)
+            series, summaries = load(reader, js_topic, pose_topic, summary_topic)
+    except BagError as exc:
+        raise RecordedSwimError(str(exc)) from None
     notes: list[str] = []
     values: dict[str, Any] = summaries[-1][1] if summaries else {}
     if len(summaries) > 1:
@@ -384,7 +362,7 @@ def analyze_bag(path: str | Path, *, joint_states: str | None = None, pose: str 
     in_window = (series.t >= start) & (series.t <= end)
     t_win, a1_win = series.t[in_window], series.alpha[in_window, 0]
     if len(t_win) < 10:
-        raise BagError('too few joint states after the summary to analyse')
+        raise RecordedSwimError('too few joint states after the summary to analyse')
 
     period = values.get('period')
     if isinstance(period, (int, float)) and period > 0:
@@ -414,12 +392,13 @@ def analyze_bag(path: str | Path, *, joint_states: str | None = None, pose: str 
     while t0 + period <= end + 1e-9 * period:
         starts.append(t0)
         t0 += period
-    skipped = min(skip_cycles, max(0, len(starts) - 1))
-    if skipped < skip_cycles and starts:
-        notes.append(f'only {len(starts)} complete cycle(s): skipped {skipped} instead of {skip_cycles}')
+    if starts and skip_cycles >= len(starts):
+        raise RecordedSwimError(f'skip_cycles {skip_cycles} leaves no cycle to analyse: the recording holds '
+                                f'{len(starts)} complete cycle(s) of {period:.6g} s')
+    skipped = skip_cycles
     starts = starts[skipped:]
     if not starts:
-        raise BagError(f'no complete cycle of period {period:.6g} s in the recording '
+        raise RecordedSwimError(f'no complete cycle of period {period:.6g} s in the recording '
                        f'({end - start:.6g} s of data after the start)')
     cycles = [measure_cycle(series, skipped + i, s, period) for i, s in enumerate(starts)]
     return SwimAnalysis(bag=str(path), topics={'joint_states': js_topic, 'pose': pose_topic,
@@ -482,7 +461,7 @@ def plot(result: SwimAnalysis, png: str | Path) -> Path:
 
     series = result.series
     if series is None:
-        raise BagError('plot needs the analysis with keep_series=True')
+        raise RecordedSwimError('plot needs the analysis with keep_series=True')
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.6))
     t0, t1 = result.cycles[0].t_start, result.cycles[-1].t_end
     ax = axes[0]

@@ -1,0 +1,61 @@
+"""Per-cycle figures of a swim (no ROS): the one definition shared by the simulator node's
+``~/status`` and the analysis of a recorded swim, so the two cannot disagree.
+
+Per cycle [t0, t0 + T], from the poses F(t0), F(t0 + T) of a body frame and the energy E
+delivered through the driven joint over the cycle (SPEC section 1):
+
+* displacement g = F(t0)^-1 F(t0 + T) (x, y, theta in the frame at t0);
+* speed = |(g_x, g_y)| / T;  average power = E / T;  efficiency = |g_x| / E (NaN if E <= 0).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from passive_swimmer_ros.physics.reconstruction import se2_between
+
+FIGURES = ('speed', 'energy', 'average_power', 'efficiency')
+
+
+@dataclass(frozen=True)
+class CycleFigures:
+    index: int
+    t_start: float
+    period: float
+    displacement: tuple[float, float, float]
+    energy: float
+    speed: float
+    average_power: float
+    efficiency: float
+
+    @property
+    def t_end(self) -> float:
+        return self.t_start + self.period
+
+
+def cycle_figures(index: int, t_start: float, period: float, pose_start, pose_end, energy: float) -> CycleFigures:
+    """The figures of one cycle from the frame poses at its ends and its energy."""
+    g = se2_between(pose_start, pose_end)
+    energy = float(energy)
+    return CycleFigures(index=int(index), t_start=float(t_start), period=float(period),
+                        displacement=tuple(float(v) for v in g), energy=energy,
+                        speed=float(math.hypot(g[0], g[1]) / period), average_power=energy / period,
+                        efficiency=float(abs(g[0]) / energy) if energy > 0 else float('nan'))
+
+
+def mean_figures(cycles) -> dict:
+    """Means of speed, energy, average power, efficiency and displacement over the cycles."""
+    if not cycles:
+        return {}
+    out = {k: float(np.mean([getattr(c, k) for c in cycles])) for k in FIGURES}
+    out['displacement'] = np.mean([c.displacement for c in cycles], axis=0).tolist()
+    return out
+
+
+def spread_figures(cycles) -> dict:
+    """Sample standard deviations of the figures (two cycles or more)."""
+    if len(cycles) < 2:
+        return {}
+    return {k: float(np.std([getattr(c, k) for c in cycles], ddof=1)) for k in FIGURES}

@@ -1,0 +1,53 @@
+"""config/*.yaml and the domain policy agree with their one source (no ROS)."""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+import yaml
+
+from passive_swimmer_ros.codec import decode_value, encode_value, read_values
+from passive_swimmer_ros.nodes.environment import SESSION_DOMAINS, TEST_DOMAINS, session_domain
+from passive_swimmer_ros.parameters import OPTIMIZER_PARAMS, SIMULATOR_PARAMS
+
+PACKAGE = Path(__file__).resolve().parents[1]
+RUN = PACKAGE.parent / 'run'
+
+
+@pytest.mark.parametrize('name, specs', [('gait_optimizer', OPTIMIZER_PARAMS),
+                                         ('swimmer_simulator', SIMULATOR_PARAMS)])
+def test_config_yaml_equals_the_table_defaults_under_any_namespace(name, specs):
+    data = yaml.safe_load((PACKAGE / 'config' / f'{name}.yaml').read_text())
+    assert list(data) == ['/**'], 'the /** form applies under any namespace and node name'
+    params = data['/**']['ros__parameters']
+    assert params == {s.name: s.default for s in specs}
+    for spec in specs:                           # every default passes its own check
+        assert spec.check(params[spec.name]) == (spec.default, None), spec.name
+
+
+def test_one_domain_policy_for_run_tests_and_bringup(monkeypatch):
+    text = RUN.read_text()
+    m = re.search(r'\$\(\( \( \$\$ % (\d+) \) \+ (\d+) \)\)', text)
+    assert m, 'run derives ROS_DOMAIN_ID from its pid'
+    assert range(int(m[2]), int(m[2]) + int(m[1])) == SESSION_DOMAINS
+    assert not set(SESSION_DOMAINS) & set(TEST_DOMAINS)
+    monkeypatch.delenv('ROS_DOMAIN_ID', raising=False)
+    assert {session_domain(pid) for pid in range(1000)} == set(SESSION_DOMAINS)
+    monkeypatch.setenv('ROS_DOMAIN_ID', '42')
+    assert session_domain() == 42
+
+
+def test_codec_round_trips_numpy_values():
+    import numpy as np
+
+    class KV:
+        def __init__(self, key, value):
+            self.key, self.value = key, value
+    values = {'f': np.float64(0.1 + 0.2), 'i': np.int64(7), 'b': np.bool_(True), 's': 'com-mean',
+              'a': np.array([1.5, -2.0, 1e-300]), 'l': [1, 2], 'd': {'x': np.float32(0.5)}, 'neg': False}
+    back = read_values([KV(k, encode_value(v)) for k, v in values.items()])
+    assert back['f'] == 0.1 + 0.2 and back['i'] == 7 and back['b'] is True and back['neg'] is False
+    assert back['s'] == 'com-mean' and back['a'] == [1.5, -2.0, 1e-300] and back['l'] == [1, 2]
+    assert back['d'] == {'x': 0.5}
+    assert decode_value('nan') != decode_value('nan') and decode_value('[oops') == '[oops'
