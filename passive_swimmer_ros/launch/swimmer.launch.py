@@ -8,24 +8,47 @@ For a real ROS 2 Jazzy install (launch / launch_ros are not on PyPI; in the pip 
     ros2 service call /gait_optimizer/optimize_speed std_srvs/srv/Trigger
 
 The simulator's `gait` is remapped to the optimizer's latched `gait_optimizer/optimal_gait`, so it
-starts swimming as soon as an optimization has finished.
+starts swimming as soon as an optimization has finished.  If a node exits with an error (e.g. a
+bad parameter at start-up: `stiffness:=-1`), the whole launch shuts down with that node's reason
+(its last line on stderr) instead of running on with nothing alive.
 """
 import os
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.actions import DeclareLaunchArgument, OpaqueFunction, RegisterEventHandler, Shutdown
 from launch.conditions import IfCondition
+from launch.event_handlers import OnProcessExit, OnProcessIO
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
 
 
+def shutdown_on_failure(node):
+    """Handlers that end the launch when ``node`` exits with an error, giving its reason."""
+    last_error = {}
+
+    def remember(event):
+        lines = [line for line in event.text.decode(errors='replace').splitlines() if line.strip()]
+        if lines:
+            last_error['line'] = lines[-1].strip()
+
+    def on_exit(event, context):
+        if event.returncode == 0:
+            return None
+        reason = last_error.get('line', 'see its output above')
+        return [Shutdown(reason=f'{event.action.name} exited with code {event.returncode}: {reason}')]
+
+    return [RegisterEventHandler(OnProcessIO(target_action=node, on_stderr=remember)),
+            RegisterEventHandler(OnProcessExit(target_action=node, on_exit=on_exit))]
+
+
 def _recorder(context):
     bag = LaunchConfiguration('bag').perform(context)
-    return [Node(package='passive_swimmer_ros', executable='bag_recorder', name='bag_recorder', output='screen',
-                 condition=IfCondition(LaunchConfiguration('record')),
-                 parameters=[{'output': bag}] if bag else [])]
+    node = Node(package='passive_swimmer_ros', executable='bag_recorder', name='bag_recorder', output='screen',
+                condition=IfCondition(LaunchConfiguration('record')),
+                parameters=[{'output': bag}] if bag else [])
+    return [node] + shutdown_on_failure(node)
 
 
 def generate_launch_description():
@@ -34,6 +57,20 @@ def generate_launch_description():
     swimmer = LaunchConfiguration('swimmer')
     stiffness = ParameterValue(LaunchConfiguration('stiffness'), value_type=float)
     model = {'swimmer': swimmer, 'stiffness': stiffness}
+    optimizer = Node(package='passive_swimmer_ros', executable='gait_optimizer', name='gait_optimizer', output='screen',
+                     parameters=[os.path.join(cfg, 'gait_optimizer.yaml'), model,
+                                 {'use_sim_time': ParameterValue(LaunchConfiguration('use_sim_time'),
+                                                                 value_type=bool)}])
+    simulator = Node(package='passive_swimmer_ros', executable='swimmer_simulator', name='swimmer_simulator',
+                     output='screen',
+                     parameters=[os.path.join(cfg, 'swimmer_simulator.yaml'), model,
+                                 {'real_time_factor': ParameterValue(LaunchConfiguration('real_time_factor'),
+                                                                     value_type=float),
+                                  'publish_clock': ParameterValue(LaunchConfiguration('publish_clock'),
+                                                                  value_type=bool),
+                                  'use_sim_time': ParameterValue(LaunchConfiguration('use_sim_time'),
+                                                                 value_type=bool)}],
+                     remappings=[('gait', 'gait_optimizer/optimal_gait')])
     return LaunchDescription([
         DeclareLaunchArgument('swimmer', default_value='purcell', description='purcell | tlink'),
         DeclareLaunchArgument('stiffness', default_value='0.01', description='passive joint stiffness k (> 0)'),
@@ -43,15 +80,9 @@ def generate_launch_description():
         DeclareLaunchArgument('publish_clock', default_value='false'),
         DeclareLaunchArgument('record', default_value='false', description='also run bag_recorder'),
         DeclareLaunchArgument('bag', default_value='', description='bag directory (default: timestamped under bags/)'),
-        Node(package='passive_swimmer_ros', executable='gait_optimizer', name='gait_optimizer', output='screen',
-             parameters=[os.path.join(cfg, 'gait_optimizer.yaml'), model,
-                         {'use_sim_time': ParameterValue(LaunchConfiguration('use_sim_time'), value_type=bool)}]),
-        Node(package='passive_swimmer_ros', executable='swimmer_simulator', name='swimmer_simulator',
-             output='screen',
-             parameters=[os.path.join(cfg, 'swimmer_simulator.yaml'), model,
-                         {'real_time_factor': ParameterValue(LaunchConfiguration('real_time_factor'), value_type=float),
-                          'publish_clock': ParameterValue(LaunchConfiguration('publish_clock'), value_type=bool),
-                          'use_sim_time': ParameterValue(LaunchConfiguration('use_sim_time'), value_type=bool)}],
-             remappings=[('gait', 'gait_optimizer/optimal_gait')]),
+        optimizer,
+        simulator,
+        *shutdown_on_failure(optimizer),
+        *shutdown_on_failure(simulator),
         OpaqueFunction(function=_recorder),
     ])

@@ -294,3 +294,24 @@ def test_bad_input_is_refused_before_anything_is_written(tmp_path):
     with BagWriter(tmp_path / 'ok') as bag:
         with pytest.raises(BagError, match='unknown message type'):
             bag.add_topic(TopicInfo('/y', 'no_such_pkg/msg/Thing'))
+
+
+def test_metadata_is_as_readable_as_the_mcap_and_bad_yaml_is_one_line(tmp_path, capsys):
+    import os
+
+    from passive_swimmer_ros.bag.cli import main as bag_cli
+    path = tmp_path / 'modes'
+    old = os.umask(0o022)
+    try:
+        with BagWriter(path) as bag:
+            bag.add_topic(TopicInfo('/x', 'std_msgs/msg/String', (RELIABLE,)))
+    finally:
+        os.umask(old)
+    modes = {p.name: p.stat().st_mode & 0o777 for p in path.iterdir()}
+    assert modes == {'metadata.yaml': 0o644, 'modes_0.mcap': 0o644}
+    (path / 'metadata.yaml').write_text('rosbag2_bagfile_information:\n  version: 9\n   bad: [\n')
+    with pytest.raises(BagError, match=r'not valid YAML: .* at line 3, column 7$'):
+        BagReader(path)
+    assert bag_cli(['bag', 'info', str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count('\n') == 1 and 'line 3' in err

@@ -95,7 +95,9 @@ def test_launch_file_describes_the_nodes(monkeypatch):
         return m
 
     module('launch', LaunchDescription=Thing)
-    module('launch.actions', DeclareLaunchArgument=Thing, OpaqueFunction=Thing)
+    module('launch.actions', DeclareLaunchArgument=Thing, OpaqueFunction=Thing, RegisterEventHandler=Thing,
+           Shutdown=Thing)
+    module('launch.event_handlers', OnProcessExit=Thing, OnProcessIO=Thing)
     module('launch.conditions', IfCondition=Thing)
     module('launch.substitutions', LaunchConfiguration=Thing)
     module('launch_ros')
@@ -120,3 +122,16 @@ def test_launch_file_describes_the_nodes(monkeypatch):
     assert len(opaque) == 1
     declared = {a.args[0] for a in actions if a in made and a.args and isinstance(a.args[0], str)}
     assert {'swimmer', 'stiffness', 'real_time_factor', 'record', 'use_sim_time'} <= declared
+    # a node that dies (e.g. stiffness:=-1 at start-up) shuts the launch down with its reason
+    handlers = [a.args[0] for a in actions if a in made and a.args and isinstance(a.args[0], Thing)]
+    for node in by.values():
+        io = next(h for h in handlers if h.kwargs.get('target_action') is node and 'on_stderr' in h.kwargs)
+        ex = next(h for h in handlers if h.kwargs.get('target_action') is node and 'on_exit' in h.kwargs)
+        on_exit = ex.kwargs['on_exit']
+        assert on_exit(types.SimpleNamespace(returncode=0, action=node), None) is None
+        io.kwargs['on_stderr'](types.SimpleNamespace(text=b'swimmer_simulator: error: bad parameter override: '
+                                                          b'stiffness must be > 0 (got -1.0)\n'))
+        action = types.SimpleNamespace(name=node.kwargs['executable'])
+        (shutdown,) = on_exit(types.SimpleNamespace(returncode=2, action=action), None)
+        reason = shutdown.kwargs['reason']
+        assert reason.startswith(f"{node.kwargs['executable']} exited with code 2: ") and 'got -1.0' in reason

@@ -188,6 +188,7 @@ def write_metadata(bag_dir: str | os.PathLike, metadata: BagMetadata, fsync: boo
     target = bag_dir / METADATA_FILENAME
     fd, tmp = tempfile.mkstemp(prefix='.metadata.', suffix='.yaml.tmp', dir=bag_dir)
     try:
+        os.fchmod(fd, _file_mode())          # mkstemp makes 0600: readable like the .mcap files
         with os.fdopen(fd, 'w', encoding='utf-8') as out:
             out.write(metadata.to_yaml())
             out.flush()
@@ -203,6 +204,28 @@ def write_metadata(bag_dir: str | os.PathLike, metadata: BagMetadata, fsync: boo
     return target
 
 
+def _read_umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+_UMASK = _read_umask()          # read once at import (os.umask can only be read by setting it)
+
+
+def _file_mode() -> int:
+    """0666 less the umask: the mode open() gives the bag's .mcap files."""
+    return 0o666 & ~_UMASK
+
+
+def _one_line(exc: yaml.YAMLError) -> str:
+    """A YAML error as one line: the problem and where (line, column)."""
+    if isinstance(exc, yaml.MarkedYAMLError) and exc.problem_mark is not None:
+        mark = exc.problem_mark
+        return f'{exc.problem or exc.context} at line {mark.line + 1}, column {mark.column + 1}'
+    return ' '.join(str(exc).split())
+
+
 def read_metadata(bag_dir: str | os.PathLike) -> BagMetadata:
     """Parse ``bag_dir/metadata.yaml``; BagError with the reason if it is missing or invalid."""
     path = Path(bag_dir) / METADATA_FILENAME
@@ -211,8 +234,10 @@ def read_metadata(bag_dir: str | os.PathLike) -> BagMetadata:
                        f'(run `passive-swimmer bag repair {bag_dir}`)')
     try:
         document = yaml.safe_load(path.read_text(encoding='utf-8'))
-    except (OSError, yaml.YAMLError) as exc:
-        raise BagError(f'cannot read {path}: {exc}') from None
+    except OSError as exc:
+        raise BagError(f'cannot read {path}: {exc.strerror or exc}') from None
+    except yaml.YAMLError as exc:
+        raise BagError(f'{path} is not valid YAML: {_one_line(exc)}') from None
     if not isinstance(document, dict) or ROOT_KEY not in document:
         raise BagError(f'{path} is not rosbag2 metadata (no {ROOT_KEY} key)')
     return BagMetadata.from_dict(document[ROOT_KEY])

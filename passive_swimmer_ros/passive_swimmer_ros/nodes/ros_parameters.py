@@ -7,6 +7,7 @@ parameter, the allowed values and the value that stays in force.
 """
 from __future__ import annotations
 
+import re
 from typing import Callable, Iterable
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult
@@ -14,6 +15,19 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 
 from passive_swimmer_ros.nodes.runner import StartupError
 from passive_swimmer_ros.parameters import ParamSpec
+
+_REFUSED = (re.compile(r"^Invalid parameter value \((.*?)\) for parameter"),       # rclpy's wording
+            re.compile(r"^Trying to set parameter '[^']*' to '(.*?)' of type '(\w+)'"))
+
+
+def _refused_value(exc: Exception) -> str:
+    """The refused override as rclpy's exception states it (rclpy keeps no attribute of it)."""
+    text = str(exc)
+    for pattern in _REFUSED:
+        m = pattern.match(text)
+        if m:
+            return m[1] if pattern.groups == 1 else f'{m[1]!r} of type {m[2].lower()}'
+    return 'a refused value'
 
 _PTYPE = {'double': ParameterType.PARAMETER_DOUBLE, 'int': ParameterType.PARAMETER_INTEGER,
           'string': ParameterType.PARAMETER_STRING, 'bool': ParameterType.PARAMETER_BOOL,
@@ -49,8 +63,8 @@ class ParameterSet:
             try:
                 p = node.declare_parameter(spec.name, spec.default, descriptor(spec))
             except (InvalidParameterTypeException, InvalidParameterValueException) as exc:
-                raise StartupError(f'bad parameter {spec.name}: {exc}; {spec.name} must be '
-                                   f'{spec.allowed()} (default {spec.default!r})') from None
+                raise StartupError(f'bad parameter override: {spec.name} must be {spec.allowed()} '
+                                   f'(got {_refused_value(exc)}; default {spec.default!r})') from None
             value, err = spec.check(p.value)
             if err:
                 raise StartupError(f'bad parameter override: {err}')

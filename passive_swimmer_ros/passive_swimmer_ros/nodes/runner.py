@@ -80,6 +80,7 @@ class _Stopper:
         self.name = name
         self.node: RunnableNode | None = None
         self.requested = threading.Event()
+        self.finished = threading.Event()
         self._lock = threading.Lock()
         self._timer: threading.Timer | None = None
 
@@ -106,13 +107,14 @@ class _Stopper:
 
     def watch_parent(self, parent: int) -> None:
         def poll():
-            while not self.requested.wait(PARENT_POLL):
+            while not (self.requested.wait(PARENT_POLL) or self.finished.is_set()):
                 if os.getppid() != parent:
                     self.request()
         if parent > 1:
             threading.Thread(target=poll, name='parent-watch', daemon=True).start()
 
     def cancel(self) -> None:
+        self.finished.set()
         with self._lock:
             if self._timer is not None:
                 self._timer.cancel()

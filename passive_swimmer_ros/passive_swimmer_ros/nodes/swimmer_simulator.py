@@ -552,6 +552,8 @@ class SwimmerSimulatorNode(RunnableNode):
     # ------------------------------------------------------------------ status
     def _publish_status(self, level=OK):
         """~/status: the keys of codec.SIMULATOR_STATUS_KEYS and more, values through the codec."""
+        if self.state == 'failed':
+            level = ERROR                 # until a new gait or ~/reset
         self._status_seq += 1
         vals = {'sequence': self._status_seq, 'state': self.state, 'sim_time': float(self._t_now()),
                 'messages_published': self.published, 'frame': self.params.values['frame']}
