@@ -54,6 +54,7 @@ from visualization_msgs.msg import MarkerArray
 
 from passive_swimmer_ros.analysis.cycles import cycle_figures
 from passive_swimmer_ros.nodes.diagnostics import ERROR, OK, WARN, status_message
+from passive_swimmer_ros.nodes.pacing import Pacer
 from passive_swimmer_ros.nodes.qos import INPUT_QOS, LATCHED_QOS, STREAM_QOS
 from passive_swimmer_ros.nodes.ros_parameters import ParameterSet, format_parameters
 from passive_swimmer_ros.nodes.runner import RunnableNode, run_node
@@ -162,7 +163,7 @@ class SwimmerSimulatorNode(RunnableNode):
         self.t_finish: float | None = None
         self.k_next = 0              # next output index on the grid t_k = grid_t0 + k / rate
         self.grid_t0 = 0.0
-        self.anchor = None           # (sim time, wall monotonic) for real-time pacing
+        self.pacer = Pacer()
         self.published = 0
         self.wall_start: float | None = None
         self.sim_start = 0.0
@@ -326,12 +327,7 @@ class SwimmerSimulatorNode(RunnableNode):
             if self.origin_ns is None:
                 self.origin_ns = now_ns
             t_target = (now_ns - self.origin_ns) * 1e-9
-            max_n = 1000
-        elif rtf > 0:
-            max_n = max(1, int(round(0.002 * rate * rtf)))
-        else:
-            max_n = 2000
-        k = self.k_next + np.arange(max_n)
+        k = self.k_next + np.arange(Pacer.batch_size(rate, rtf, external))
         times = self.grid_t0 + k / rate
         if self.t_finish is not None:
             times = times[times <= self.t_finish + 1e-9]
@@ -341,15 +337,10 @@ class SwimmerSimulatorNode(RunnableNode):
             if self.t_finish is not None and (self.t_last or 0.0) + 1.0 / rate > self.t_finish + 1e-9:
                 self._cycles(self.t_finish)
             return None, None
-        due = None
-        if not external and rtf > 0:
-            if self.anchor is None:
-                self.anchor = (float(times[0]), time.monotonic())
-            due = self.anchor[1] + (float(times[0]) - self.anchor[0]) / rtf
-        return times, due
+        return times, (None if external else self.pacer.due(times[0], rtf))
 
     def _external_clock(self) -> bool:
-        use_sim = self.get_parameter('use_sim_time').value if self.has_parameter('use_sim_time') else False
+        use_sim = self.get_parameter('use_sim_time').value
         return bool(use_sim) and not self.params.values['publish_clock']
 
     def _stamps(self, times) -> np.ndarray:
@@ -411,9 +402,9 @@ class SwimmerSimulatorNode(RunnableNode):
         self.gait = gait
         self.prediction = {}
         if first:       # real time: output t is due when the wall clock reaches its stamp
-            self.anchor = (t0, time.monotonic() - (self.get_clock().now().nanoseconds - clock_now) * 1e-9)
+            self.pacer.anchor_at(t0, time.monotonic() - (self.get_clock().now().nanoseconds - clock_now) * 1e-9)
         elif resumed:   # after a pause the stamps lag the wall clock; pace from now
-            self.anchor = None
+            self.pacer.reset()
         t_cycles = self.drive.first_boundary(t0)
         self._begin_cycles(t_cycles)
         self.state = 'running'
@@ -434,7 +425,7 @@ class SwimmerSimulatorNode(RunnableNode):
             self.drive = Drive(self.gait, t0)
             self.sim.start(self.drive, t0)
             self.grid_t0, self.k_next = t0 + 1.0 / p['rate'], 0
-            self.anchor = None
+            self.pacer.reset()
             self.wall_start, self.sim_start = time.monotonic(), t0
             self._begin_cycles(t0)
             self.state = 'running'
@@ -463,7 +454,7 @@ class SwimmerSimulatorNode(RunnableNode):
         if 'rate' in changed and self.sim is not None:
             self.grid_t0, self.k_next = self._t_now() + 1.0 / p['rate'], 0
         if {'rate', 'real_time_factor'} & changed.keys():
-            self.anchor = None
+            self.pacer.reset()
             self.wall_start, self.sim_start = time.monotonic(), self._t_now()
         if self.sim is not None:
             self.sim.tol = p['tolerance']
