@@ -7,6 +7,7 @@ anything outside this machine.
 """
 from __future__ import annotations
 
+import atexit
 import os
 import signal
 import subprocess
@@ -71,7 +72,6 @@ def _kill_leftovers():
         p.kill()
 
 
-import atexit  # noqa: E402
 atexit.register(_kill_leftovers)
 
 

@@ -19,11 +19,6 @@ pytestmark = pytest.mark.ros
 BRINGUP = [sys.executable, '-m', 'passive_swimmer_ros.nodes.bringup']
 
 
-def _has_recorder() -> bool:
-    import importlib.util
-    return importlib.util.find_spec('passive_swimmer_ros.nodes.bag_recorder') is not None
-
-
 def test_bringup_optimizes_swims_records_and_summarises(tmp_path):
     out = tmp_path / 'run'
     domain = new_domain()
@@ -46,12 +41,10 @@ def test_bringup_optimizes_swims_records_and_summarises(tmp_path):
     assert (out / 'logs' / 'swimmer_simulator.log').is_file()
     for log in (out / 'logs').glob('*.log'):
         assert 'Traceback' not in log.read_text(), log
-    if _has_recorder():
-        assert s['bag'] and s['bag']['finalised'], s['bag']
-        assert (out / 'bag' / 'metadata.yaml').is_file()
-        assert s['bag']['topics'].get('/joint_states', 0) >= 4 * opt['period'] * 100 - 1
-    else:
-        assert s['bag'] is None and 'running without a bag' in r.stderr
+    assert s['bag'] and s['bag']['finalised'], s['bag']
+    assert (out / 'bag' / 'metadata.yaml').is_file()
+    assert s['bag']['topics'].get('/joint_states', 0) >= 4 * opt['period'] * 100 - 1
+    assert (out / 'bag' / 'metadata.yaml').stat().st_mode & 0o777 == (out / 'bag' / 'bag_0.mcap').stat().st_mode & 0o777
     assert wall < 120
 
 
@@ -76,4 +69,5 @@ def test_bringup_table_and_ctrl_c(tmp_path):
 
     r = subprocess.run(BRINGUP + ['--stiffness', '-1'], capture_output=True, text=True, timeout=60,
                        env=ros_environment(domain))
-    assert r.returncode == 2 and '--stiffness must be > 0' in r.stderr and 'Traceback' not in r.stderr
+    assert r.returncode == 2 and 'Traceback' not in r.stderr
+    assert 'argument --stiffness: stiffness must be a number > 0' in r.stderr
