@@ -106,9 +106,10 @@ def main() -> int:
     print(f'{"case":>16} {"published":>9} {"pub msg/s":>10} {"recorded":>9} {"lost":>5} {"dup":>4} '
           f'{"rec msg/s":>10} {"MB":>7} {"MB/s":>6}')
     ok = True
+    offered = False           # did a case actually offer >= 20000 msg/s?
     try:
         cases = [('ceiling (flood)', 0.0)] + [(f'{r / 1000:g}k msg/s', r) for r in rates]
-        for i, (label, rate) in enumerate(cases):
+        for label, rate in cases:
             domain = args.domain if args.domain is not None else new_domain()
             r = run_case(rate, args.count, domain, workdir, args.compression, args.queue_depth)
             print(f'{label:>16} {r["published"]:>9} {r["publish_rate"]:>10.0f} {r["recorded"]:>9} '
@@ -116,11 +117,19 @@ def main() -> int:
                   f'{r["mb_per_s"]:>6.2f}', flush=True)
             if rate and rate <= 20000 and (r['lost'] or r['duplicates']):
                 ok = False
+            if rate >= 20000 and r['publish_rate'] >= 0.98 * 20000 and not (r['lost'] or r['duplicates']):
+                offered = True
     finally:
         shutil.rmtree(workdir, ignore_errors=True)
     print('ceiling: one publisher process flat out (its rate is the most this machine can offer); '
           'lost = published - distinct recorded')
-    print('target met: >= 20000 msg/s with zero loss' if ok else 'target NOT met at 20000 msg/s')
+    if ok and offered:
+        print('target met: >= 20000 msg/s recorded with zero loss')
+    elif ok:
+        print('target not shown: no loss, but the publisher did not reach 20000 msg/s on this machine now '
+              '(see the load average)')
+    else:
+        print('target NOT met at 20000 msg/s')
     return 0 if ok else 1
 
 
