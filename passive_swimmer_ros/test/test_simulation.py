@@ -151,3 +151,27 @@ def test_integrator_budget_and_stop_raise_integration_error_fast():
     stop[0] = True
     with pytest.raises(S.IntegrationError, match='stopped'):
         sim.outputs(np.array([1000 * PERIOD + 0.5]))
+
+
+def test_cycle_figures_are_the_shared_definition():
+    from passive_swimmer_ros.analysis.cycles import cycle_figures, mean_figures
+    from passive_swimmer_ros.physics.reconstruction import se2_compose
+    start = np.array([1.0, 2.0, np.pi / 2])
+    end = se2_compose(start, np.array([0.3, -0.4, 0.1]))
+    c = cycle_figures(3, 10.0, 2.0, start, end, 0.6)
+    assert np.allclose(c.displacement, [0.3, -0.4, 0.1], atol=1e-15)
+    assert c.speed == pytest.approx(0.25) and c.average_power == pytest.approx(0.3)
+    assert c.efficiency == pytest.approx(0.5) and c.t_end == 12.0
+    assert np.isnan(cycle_figures(1, 0.0, 1.0, start, end, 0.0).efficiency)    # no work: no efficiency
+    # a simulated limit cycle gives the physics' figures through the same function
+    sw = make_swimmer('purcell', stiffness=0.02)
+    t, a = samples()
+    sim = S.SwimmerSim(sw)
+    sim.start(D.Drive(D.gait_from_samples(['alpha1'], t, a[:, None]), 0.0), 0.0)
+    y = sim.state(np.array([4 * PERIOD, 5 * PERIOD, 6 * PERIOD]))
+    cycles = [cycle_figures(i, (4 + i) * PERIOD, PERIOD, y[i, S.POSE], y[i + 1, S.POSE],
+                            y[i + 1, S.ENERGY] - y[i, S.ENERGY]) for i in range(2)]
+    ev = evaluate_gait(sw, DRIVE, PERIOD, frame='middle')
+    mean = mean_figures(cycles)
+    assert mean['speed'] == pytest.approx(ev.speed, rel=1e-7)
+    assert mean['energy'] == pytest.approx(ev.energy_driven_joint, rel=1e-7)
