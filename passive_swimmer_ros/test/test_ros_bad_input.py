@@ -15,7 +15,7 @@ import textwrap
 import time
 
 import pytest
-from ros_helpers import ROOT, NodeProcess, RosClient, assert_clean_exit, new_domain
+from ros_helpers import ROOT, NodeProcess, RosClient, assert_clean_exit, deep_qos, new_domain
 
 from passive_swimmer_ros.codec import read_values
 
@@ -128,6 +128,30 @@ def test_integrator_over_budget_fails_with_the_reason_and_reset_recovers():
     finally:
         took = stop_timed(proc, signal.SIGTERM)
     assert took < STOP_LIMIT, took
+
+
+def test_stamps_do_not_lead_the_wall_clock_at_real_time_factor_2_without_clock():
+    import numpy as np
+    from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import JointTrajectory
+
+    from passive_swimmer_ros.nodes.qos import LATCHED_QOS
+    domain = new_domain()
+    proc = NodeProcess.module(SIM, domain, ros_args=['-p', 'real_time_factor:=2.0'])
+    try:
+        with RosClient(domain) as cl:
+            got = []
+            cl.node.create_subscription(JointState, '/joint_states', lambda m: got.append((m, time.time())),
+                                        deep_qos())
+            pub = cl.node.create_publisher(JointTrajectory, '/gait', LATCHED_QOS)
+            pub.publish(gait_message())
+            cl.spin_until(lambda: len(got) >= 600, 30, '3 s of simulated motion', proc)
+    finally:
+        assert_clean_exit(proc, proc.stop(signal.SIGINT))
+    stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m, _ in got])
+    received = np.array([w for _, w in got])
+    assert np.all(stamps <= received + 0.02), float(np.max(stamps - received))   # never ahead of the wall
+    assert np.allclose(np.diff(stamps), 0.005, atol=1e-6)     # 100 Hz of simulated time at 2x
 
 
 @pytest.mark.parametrize('sig', [signal.SIGTERM, signal.SIGINT])

@@ -9,8 +9,10 @@ Inputs, found by topic-name suffix (namespaces allowed) and type:
   summary; values are strings): ``period``, ``alpha1_coefficients`` and the predictions
   ``speed``, ``energy``, ``average_power``, ``efficiency``, ``displacement_middle``.
 
-Time is the messages' header stamps (the simulation time, right whatever the real-time factor
-was).  The period is the summary's, otherwise the first autocorrelation peak of alpha1.
+Time is the messages' header stamps: simulation time when the simulator published /clock
+(``publish_clock``, as the bring-up does) or ran at real_time_factor 1; without /clock at another
+factor its stamps are wall time (they never lead the wall clock) and the figures scale with it.
+The period is the summary's, otherwise the first autocorrelation peak of alpha1.
 Cycles start at phase 0 of the summary's alpha1 Fourier series (found by matching the recorded
 alpha1 to it), otherwise at upward crossings of alpha1 through its mean.  Only data after the
 last summary (mapped to simulation time through the joint_states' log times) is used, and the

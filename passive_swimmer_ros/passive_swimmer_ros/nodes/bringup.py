@@ -198,6 +198,7 @@ class Bringup:
         self.children['swimmer_simulator'] = Child(
             'swimmer_simulator', 'passive_swimmer_ros.nodes.swimmer_simulator',
             model + ['-p', f'real_time_factor:={float(a.real_time_factor)!r}', '-p', f'max_cycles:={a.cycles}',
+                     '-p', 'publish_clock:=true',      # stamps = simulation time (for the bag's analysis)
                      '-p', f'rate:={float(a.rate)!r}', '-p', f'frame:={a.frame}',
                      '-r', 'gait:=gait_optimizer/optimal_gait'], self.env, self.logs)
         pids = ', '.join(f'{n} (pid {c.proc.pid})' for n, c in self.children.items())

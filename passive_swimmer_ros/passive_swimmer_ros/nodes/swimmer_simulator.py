@@ -337,14 +337,21 @@ class SwimmerSimulatorNode(RunnableNode):
             if self.t_finish is not None and (self.t_last or 0.0) + 1.0 / rate > self.t_finish + 1e-9:
                 self._cycles(self.t_finish)
             return None, None
-        return times, (None if external else self.pacer.due(times[0], rtf))
+        return times, (None if external else self.pacer.due(times[0], rtf, self.get_clock().now().nanoseconds))
 
     def _external_clock(self) -> bool:
         use_sim = self.get_parameter('use_sim_time').value
         return bool(use_sim) and not self.params.values['publish_clock']
 
     def _stamps(self, times) -> np.ndarray:
-        return self.origin_ns + np.round(np.asarray(times) * 1e9).astype(np.int64)
+        """Header stamps (ns): simulation time with /clock (ours or an external one); otherwise
+        the wall ROS time at which each output is due, so stamps never lead the wall clock."""
+        rtf = self.params.values['real_time_factor']
+        if self.pub_clock is not None or self._external_clock():
+            return (self.origin_ns or 0) + np.round(np.asarray(times) * 1e9).astype(np.int64)
+        if rtf > 0 and self.pacer.anchor is not None:
+            return self.pacer.stamps_ns(times, rtf)
+        return np.full(np.shape(times), self.get_clock().now().nanoseconds, dtype=np.int64)   # flat out
 
     # ------------------------------------------------------------------ requests
     def _handle_requests(self):
@@ -402,7 +409,8 @@ class SwimmerSimulatorNode(RunnableNode):
         self.gait = gait
         self.prediction = {}
         if first:       # real time: output t is due when the wall clock reaches its stamp
-            self.pacer.anchor_at(t0, time.monotonic() - (self.get_clock().now().nanoseconds - clock_now) * 1e-9)
+            self.pacer.anchor_at(t0, time.monotonic() - (self.get_clock().now().nanoseconds - clock_now) * 1e-9,
+                                 clock_now)
         elif resumed:   # after a pause the stamps lag the wall clock; pace from now
             self.pacer.reset()
         t_cycles = self.drive.first_boundary(t0)
@@ -554,7 +562,7 @@ class SwimmerSimulatorNode(RunnableNode):
             hist = self.cycle['history']
             vals.update({'gait_period': float(T), 'gait_kind': self.gait.kind,
                          'gait_samples': int(self.gait.times.size), 'gait_start': float(self.cycle['t_start']),
-                         'gait_start_stamp': ((self.origin_ns or 0) + round(self.cycle['t_start'] * 1e9)) * 1e-9,
+                         'gait_start_stamp': float(self._stamps([self.cycle['t_start']])[0]) * 1e-9,
                          'cycles_completed': int(self.cycle['n']),
                          'alpha1_coefficients': self.gait.coefficients})
             if self.wall_start is not None:
