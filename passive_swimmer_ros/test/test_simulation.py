@@ -175,3 +175,22 @@ def test_cycle_figures_are_the_shared_definition():
     mean = mean_figures(cycles)
     assert mean['speed'] == pytest.approx(ev.speed, rel=1e-7)
     assert mean['energy'] == pytest.approx(ev.energy_driven_joint, rel=1e-7)
+
+
+def test_cycle_log_counts_whole_cycles_and_means_the_settled_ones():
+    from passive_swimmer_ros.analysis.cycles import Boundary, CycleLog
+    from passive_swimmer_ros.physics.reconstruction import se2_compose
+
+    def at(t, n):          # a swimmer that moves (0.1 n^0, 0, 0) more each cycle, 1 + n energy
+        g = np.zeros(3)
+        for k in range(n):
+            g = se2_compose(g, np.array([0.1 * (k + 1), 0.0, 0.0]))
+        return Boundary(t=t, pose=g, frame_pose=g, alpha=np.zeros(2), energy=float(sum(1 + k for k in range(n))))
+    log = CycleLog(0.0, 2.0, at(0.0, 0))
+    assert log.pending(3.9).tolist() == [2.0] and log.pending(1.0).size == 0
+    for n, t in enumerate(log.pending(6.0 + 1e-12), start=1):
+        log.add(at(t, n))
+    assert log.n == 3 and [c.index for c in log.settled()] == [2, 3]
+    assert [c.speed for c in log.cycles] == pytest.approx([0.05, 0.1, 0.15])
+    assert log.means()['speed'] == pytest.approx(0.125) and log.means()['energy'] == pytest.approx(2.5)
+    assert log.pending(6.5).size == 0

@@ -59,3 +59,60 @@ def spread_figures(cycles) -> dict:
     if len(cycles) < 2:
         return {}
     return {k: float(np.std([getattr(c, k) for c in cycles], ddof=1)) for k in FIGURES}
+
+
+@dataclass(frozen=True)
+class Boundary:
+    """The swimmer at a cycle boundary: time, middle-link pose, pose of the reporting frame,
+    joint angles and the energy delivered so far."""
+
+    t: float
+    pose: np.ndarray
+    frame_pose: np.ndarray
+    alpha: np.ndarray
+    energy: float
+
+
+class CycleLog:
+    """The whole cycles of one gait as they complete (the simulator's ~/status figures).
+
+    Cycle n spans [t_start + (n - 1) T, t_start + n T].  The means are over the settled cycles:
+    every cycle after the first ``skip`` (the passive joint's transient), or all of them while
+    there are no more.
+    """
+
+    def __init__(self, t_start: float, period: float, start: Boundary, skip: int = 1):
+        self.t_start = float(t_start)
+        self.period = float(period)
+        self.skip = int(skip)
+        self.last = start
+        self.cycles: list[CycleFigures] = []
+        self.records: list[dict] = []
+
+    @property
+    def n(self) -> int:
+        return len(self.cycles)
+
+    def pending(self, t_now: float) -> np.ndarray:
+        """Times of the boundaries reached by t_now and not yet logged."""
+        n1 = int(math.floor((t_now + 1e-9 - self.t_start) / self.period))
+        return self.t_start + np.arange(self.n + 1, max(n1, self.n) + 1) * self.period
+
+    def add(self, end: Boundary) -> dict:
+        """Log the cycle that ends at ``end``; returns its record (figures and extras)."""
+        a = self.last
+        fig = cycle_figures(self.n + 1, a.t, self.period, a.frame_pose, end.frame_pose, end.energy - a.energy)
+        record = {'cycle': fig.index, 'displacement': list(fig.displacement),
+                  'displacement_middle': se2_between(a.pose, end.pose).tolist(),
+                  'speed': fig.speed, 'energy': fig.energy, 'average_power': fig.average_power,
+                  'efficiency': fig.efficiency, 'alpha2_drift': float(abs(end.alpha[1] - a.alpha[1]))}
+        self.cycles.append(fig)
+        self.records.append(record)
+        self.last = end
+        return record
+
+    def settled(self) -> list[CycleFigures]:
+        return self.cycles[self.skip:] if self.n > self.skip else list(self.cycles)
+
+    def means(self) -> dict:
+        return mean_figures(self.settled())

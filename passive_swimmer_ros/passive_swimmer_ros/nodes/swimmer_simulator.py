@@ -33,7 +33,6 @@ reason; a new gait or ~/reset starts again from the initial pose.
 """
 from __future__ import annotations
 
-import math
 import re
 import sys
 import threading
@@ -52,7 +51,7 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
-from passive_swimmer_ros.analysis.cycles import cycle_figures
+from passive_swimmer_ros.analysis.cycles import Boundary, CycleLog
 from passive_swimmer_ros.nodes.diagnostics import ERROR, OK, WARN, status_message
 from passive_swimmer_ros.nodes.pacing import Pacer
 from passive_swimmer_ros.nodes.qos import INPUT_QOS, LATCHED_QOS, STREAM_QOS
@@ -61,9 +60,9 @@ from passive_swimmer_ros.nodes.runner import RunnableNode, run_node
 from passive_swimmer_ros.nodes.sim_output import SimOutput
 from passive_swimmer_ros.parameters import MODEL_PARAMS, SIMULATOR_PARAMS, model_error, model_from
 from passive_swimmer_ros.physics import evaluate_gait, make_frame
-from passive_swimmer_ros.physics.reconstruction import se2_between, se2_compose
+from passive_swimmer_ros.physics.reconstruction import se2_compose
 from passive_swimmer_ros.physics.drive import Drive, Gait, GaitError, gait_from_samples
-from passive_swimmer_ros.physics.simulation import IntegrationError, SwimmerSim
+from passive_swimmer_ros.physics.simulation import ALPHA2, ENERGY, POSE, IntegrationError, SwimmerSim
 
 NODE_NAME = 'swimmer_simulator'
 FRAME_ID = re.compile(r'^[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*$')
@@ -155,7 +154,7 @@ class SwimmerSimulatorNode(RunnableNode):
         self.gait: Gait | None = None
         self.drive: Drive | None = None
         self.prediction: dict = {}
-        self.cycle: dict = {}
+        self.cycle: CycleLog | None = None
         self.state = 'waiting'
         self.last_reason = ''
         self.origin_ns: int | None = 0
@@ -470,8 +469,8 @@ class SwimmerSimulatorNode(RunnableNode):
             self.sim.budget = p['integration_budget']
         if 'max_cycles' in changed and self.state in ('running', 'finished') and self.gait is not None:
             n = p['max_cycles']
-            self.t_finish = (self.cycle['t_start'] + n * self.gait.period) if n > 0 else None
-            if self.state == 'finished' and (n == 0 or self.cycle['n'] < n):
+            self.t_finish = (self.cycle.t_start + n * self.gait.period) if n > 0 else None
+            if self.state == 'finished' and (n == 0 or self.cycle.n < n):
                 self.state = 'running'
         if 'frame' in changed and self.gait is not None:
             self.prediction = self._predict(self.gait)
@@ -500,33 +499,23 @@ class SwimmerSimulatorNode(RunnableNode):
         """State at cycle boundaries t (array): pose, shape, energy, pose in the status frame."""
         y = self.sim.state(t)
         a1, _ = self.drive(t)
-        r = np.stack([a1, y[:, 0]], axis=-1)
-        fp = self._frame_pose(y[:, 1:4], r)
-        return [{'t': float(t[i]), 'pose': y[i, 1:4], 'r': r[i], 'E': y[i, 4], 'frame_pose': fp[i]}
+        r = np.stack([a1, y[:, ALPHA2]], axis=-1)
+        fp = self._frame_pose(y[:, POSE], r)
+        return [Boundary(t=float(t[i]), pose=y[i, POSE], frame_pose=fp[i], alpha=r[i], energy=float(y[i, ENERGY]))
                 for i in range(t.size)]
 
     def _begin_cycles(self, t0):
         n_max = self.params.values['max_cycles']
-        self.cycle = {'t_start': t0, 'n': 0, 'last': self._boundary(t0), 'history': []}
+        self.cycle = CycleLog(t0, self.gait.period, self._boundary(t0))
         self.t_finish = (t0 + n_max * self.gait.period) if n_max > 0 else None
 
     def _cycles(self, t_now):
         T = self.gait.period
         changed = False
-        n0 = self.cycle['n']
-        n1 = int(math.floor((t_now + 1e-9 - self.cycle['t_start']) / T))
-        bounds = self._boundaries(self.cycle['t_start'] + np.arange(n0 + 1, n1 + 1) * T) if n1 > n0 else []
-        for b in bounds:
-            n = self.cycle['n'] + 1
-            a = self.cycle['last']
-            fig = cycle_figures(n, a['t'], T, a['frame_pose'], b['frame_pose'], b['E'] - a['E'])
-            rec = {'cycle': n, 'displacement': list(fig.displacement),
-                   'displacement_middle': se2_between(a['pose'], b['pose']).tolist(),
-                   'speed': fig.speed, 'energy': fig.energy, 'average_power': fig.average_power,
-                   'efficiency': fig.efficiency, 'alpha2_drift': float(abs(b['r'][1] - a['r'][1]))}
-            self.cycle['history'].append(rec)
-            self.cycle['last'] = b
-            self.cycle['n'] = n
+        due = self.cycle.pending(t_now)
+        for b in (self._boundaries(due) if due.size else []):
+            rec = self.cycle.add(b)
+            n = rec['cycle']
             changed = True
             now = time.monotonic()
             log = self.get_logger().info if now - self._last_cycle_log > 0.5 or n <= 3 \
@@ -535,7 +524,7 @@ class SwimmerSimulatorNode(RunnableNode):
             log(f"cycle {n}: speed {rec['speed']:.6g}, power {rec['average_power']:.6g}, "
                 f"efficiency {rec['efficiency']:.6g}, alpha2 drift {rec['alpha2_drift']:.2e}")
         n_max = self.params.values['max_cycles']
-        if n_max > 0 and self.cycle['n'] >= n_max and self.state == 'running':
+        if n_max > 0 and self.cycle.n >= n_max and self.state == 'running':
             self.state = 'finished'
             self.get_logger().info(f'finished {n_max} cycles: holding (a new gait or ~/reset restarts)')
             changed = True
@@ -543,7 +532,7 @@ class SwimmerSimulatorNode(RunnableNode):
             # status: on every state change, else at most 5 per wall second (flat-out runs
             # complete hundreds of cycles per second)
             now = time.monotonic()
-            if self.state != 'running' or self.cycle['n'] <= 3 or now - self._last_status > 0.2:
+            if self.state != 'running' or self.cycle.n <= 3 or now - self._last_status > 0.2:
                 self._last_status = now
                 self._publish_status()
         self.sim.forget_before(t_now - 1.5 * T)
@@ -557,13 +546,13 @@ class SwimmerSimulatorNode(RunnableNode):
         vals = {'sequence': self._status_seq, 'state': self.state, 'sim_time': float(self._t_now()),
                 'messages_published': self.published, 'frame': self.params.values['frame']}
         msg = self.state
-        if self.gait is not None and self.cycle:
+        if self.gait is not None and self.cycle is not None:
             T = self.gait.period
-            hist = self.cycle['history']
+            hist = self.cycle.records
             vals.update({'gait_period': float(T), 'gait_kind': self.gait.kind,
-                         'gait_samples': int(self.gait.times.size), 'gait_start': float(self.cycle['t_start']),
-                         'gait_start_stamp': float(self._stamps([self.cycle['t_start']])[0]) * 1e-9,
-                         'cycles_completed': int(self.cycle['n']),
+                         'gait_samples': int(self.gait.times.size), 'gait_start': self.cycle.t_start,
+                         'gait_start_stamp': float(self._stamps([self.cycle.t_start])[0]) * 1e-9,
+                         'cycles_completed': self.cycle.n,
                          'alpha1_coefficients': self.gait.coefficients})
             if self.wall_start is not None:
                 now = time.monotonic()
@@ -577,13 +566,12 @@ class SwimmerSimulatorNode(RunnableNode):
                 self._rtf_mark = (self._t_now(), now)
             if hist:
                 vals.update({'last_cycle_' + k: v for k, v in hist[-1].items() if k != 'cycle'})
-                settled = hist[1:] if len(hist) > 1 else hist
-                mean = {k: float(np.mean([h[k] for h in settled])) for k in ('speed', 'average_power', 'efficiency')}
+                mean = self.cycle.means()
                 vals.update({'mean_speed': mean['speed'], 'mean_average_power': mean['average_power'],
                              'mean_efficiency': mean['efficiency'],
-                             'mean_over_cycles': [h['cycle'] for h in settled],
-                             'cycle_speeds': [h['speed'] for h in hist]})
-                msg = f"{self.state}: cycle {self.cycle['n']}, mean speed {mean['speed']:.6g}"
+                             'mean_over_cycles': [c.index for c in self.cycle.settled()],
+                             'cycle_speeds': [c.speed for c in self.cycle.cycles]})
+                msg = f"{self.state}: cycle {self.cycle.n}, mean speed {mean['speed']:.6g}"
             if self.prediction:
                 pr = self.prediction
                 vals.update({'predicted_speed': float(pr['speed']),
