@@ -7,6 +7,7 @@ anything outside this machine.
 """
 from __future__ import annotations
 
+import atexit
 import os
 import signal
 import subprocess
@@ -21,11 +22,12 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
-from passive_swimmer_ros.nodes.common import LATCHED_QOS, STREAM_QOS, ros_environment
+from passive_swimmer_ros.nodes.environment import TEST_DOMAINS, ros_environment
+from passive_swimmer_ros.nodes.qos import LATCHED_QOS, STREAM_QOS
 
 ROOT = Path(__file__).resolve().parents[1]
-DOMAIN_BASE = int(os.environ.get('PSR_TEST_DOMAIN_BASE', '100'))
-DOMAIN_COUNT = int(os.environ.get('PSR_TEST_DOMAIN_COUNT', '50'))
+DOMAIN_BASE = int(os.environ.get('PSR_TEST_DOMAIN_BASE', str(TEST_DOMAINS.start)))
+DOMAIN_COUNT = int(os.environ.get('PSR_TEST_DOMAIN_COUNT', str(len(TEST_DOMAINS))))
 _lock = threading.Lock()
 _held: dict[int, object] = {}
 _next = [0]
@@ -70,7 +72,6 @@ def _kill_leftovers():
         p.kill()
 
 
-import atexit  # noqa: E402
 atexit.register(_kill_leftovers)
 
 
