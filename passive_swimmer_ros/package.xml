@@ -7,6 +7,7 @@
   <maintainer email="dev@passive-swimmer.invalid">passive_swimmer_ros developers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>passive_swimmer_interfaces</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
@@ -25,7 +26,8 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <!-- also needs the PyPI packages mcap and rosbags (bag writer / analysis); `./run setup`
-       installs them with every other pinned dependency (constraints.txt) -->
+       installs them with every other pinned dependency (constraints.txt); the live view
+       (foxglove_server) needs foxglove-sdk, the animation pillow -->
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
 

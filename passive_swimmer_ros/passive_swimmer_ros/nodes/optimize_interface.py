@@ -1,0 +1,233 @@
+"""ROS side of the typed optimizer interfaces (passive_swimmer_interfaces OptimizeGait srv / action).
+
+The service request and the action goal carry the same fields; the service response and the
+action result too.  This module turns
+
+* a request / goal plus the node's current parameters into the parameters of one run
+  (:func:`request_parameters`: empty / zero fields keep the node's value, every override is checked
+  with the one ParamSpec table, the node's parameters are never changed) and into the optimizer's
+  arguments (:func:`optimizer_arguments`);
+* an :class:`~passive_swimmer_ros.optimize.optimizer.OptimizationResult` into the response /
+  result fields (:func:`fill_result`): success, message, one period as a JointTrajectory, period,
+  forward speed, efficiency and every figure as diagnostic_msgs/KeyValue[];
+* an optimizer progress call into action feedback (:func:`feedback`).
+
+Wiring into gait_optimizer (a few lines)::
+
+    values = request_parameters(request, self.params.snapshot(), optimizer_params_error)
+    swimmer, kwargs = optimizer_arguments(values)
+    res = optimize_gait(swimmer, progress=..., should_stop=..., **kwargs)
+    fill_result(response, res, stamp=self.get_clock().now().to_msg(), values=values)
+"""
+from __future__ import annotations
+
+import json
+import math
+from typing import Callable, Mapping
+
+import numpy as np
+from builtin_interfaces.msg import Duration
+from diagnostic_msgs.msg import KeyValue
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from passive_swimmer_ros.parameters import MODEL_PARAMS, OPTIMIZER_PARAMS, model_from
+
+OBJECTIVES = ('speed', 'efficiency', 'fully-actuated')
+"""What the request's ``objective`` may say (also accepted with '_' for '-' and in any case)."""
+
+_SPECS = {s.name: s for s in OPTIMIZER_PARAMS}
+_MODEL_FIELDS = tuple(s.name for s in MODEL_PARAMS)
+
+
+def _swimmer_override(text: str) -> dict:
+    """The request's ``swimmer``: a preset name or a definition (JSON / YAML mapping of model fields)."""
+    text = text.strip()
+    if not text:
+        return {}
+    if '{' not in text and ':' not in text and '\n' not in text:
+        return {'swimmer': text}
+    import yaml
+    try:
+        definition = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ValueError(f'swimmer definition is not valid YAML/JSON: {exc}') from None
+    if not isinstance(definition, dict):
+        raise ValueError(f'swimmer must be a preset name or a mapping of {", ".join(_MODEL_FIELDS)} '
+                         f'(got {text!r})')
+    unknown = sorted(set(definition) - set(_MODEL_FIELDS))
+    if unknown:
+        raise ValueError(f'swimmer definition has unknown fields {", ".join(map(str, unknown))} '
+                         f'(known: {", ".join(_MODEL_FIELDS)})')
+    return dict(definition)
+
+
+def passive_joint_count(values: Mapping) -> int:
+    """Passive joints of the swimmer the values describe (1 for the three-link swimmers)."""
+    sw = model_from(dict(values))
+    passive = getattr(sw, 'passive_joints', None)
+    return len(passive) if passive is not None else 1
+
+
+def request_parameters(request, params: Mapping, cross_check: Callable[[dict], str | None] | None = None) -> dict:
+    """The parameters of one run: ``params`` (the node's snapshot) with the request's overrides.
+
+    Returns a new dict (``params`` is not changed) holding every parameter plus 'objective'.
+    Raises ValueError with a reason for a bad field.  ``cross_check(values) -> reason | None``
+    is the node's whole-set check (e.g. waypoints >= 4 fourier_order + 4).
+    """
+    values = {k: (list(v) if isinstance(v, (list, tuple)) else v) for k, v in params.items()}
+    objective = str(request.objective).strip().lower().replace('_', '-')
+    if objective not in OBJECTIVES:
+        raise ValueError(f'objective must be one of {", ".join(OBJECTIVES)} (got {request.objective!r})')
+    overrides = _swimmer_override(str(request.swimmer))
+    stiffness = [float(k) for k in request.stiffness]
+    if request.fourier_order:
+        overrides['fourier_order'] = int(request.fourier_order)
+    if request.joint_limit:
+        overrides['joint_limit'] = float(request.joint_limit)
+    for name, value in overrides.items():
+        spec = _SPECS[name]
+        checked, err = spec.check(value)
+        if err:
+            raise ValueError(err)
+        values[name] = checked
+    if stiffness:
+        n = passive_joint_count(values)
+        if len(stiffness) not in (1, n):
+            raise ValueError(f'stiffness must be empty (the parameter), one value or {n} values '
+                             f'(one per passive joint) (got {len(stiffness)}: {stiffness})')
+        for k in stiffness:
+            _, err = _SPECS['stiffness'].check(k)
+            if err:
+                raise ValueError(err)
+        values['stiffness'] = stiffness[0] if n == 1 else stiffness
+    if cross_check is not None:
+        err = cross_check(dict(values))
+        if err:
+            raise ValueError(err)
+    try:
+        model_from(values)
+    except ValueError as exc:
+        raise ValueError(f'swimmer model refused: {exc}') from None
+    values['objective'] = objective
+    return values
+
+
+def optimizer_arguments(values: Mapping) -> tuple[object, dict]:
+    """(swimmer model, keyword arguments of optimize_gait) for the values of request_parameters."""
+    swimmer = model_from(dict(values))
+    kwargs = {'objective': values['objective'], 'fourier_order': int(values['fourier_order']),
+              'joint_limit': float(values['joint_limit']), 'frame': values['frame'],
+              'waypoints': int(values['waypoints']), 'max_iterations': int(values['max_iterations'])}
+    return swimmer, kwargs
+
+
+# ------------------------------------------------------------------------------------------------
+# result -> response / result fields
+# ------------------------------------------------------------------------------------------------
+
+def duration(t: float) -> Duration:
+    ns = int(round(float(t) * 1e9))
+    return Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def joint_trajectory(joint_names, t, r, r_dot, period: float, stamp=None) -> JointTrajectory:
+    """One period as a JointTrajectory; the endpoint t = T (= the first point) is always included."""
+    t = np.asarray(t, float)
+    r = np.asarray(r, float)
+    r_dot = np.asarray(r_dot, float)
+    if t[-1] < period * (1 - 1e-9):
+        t = np.append(t, period)
+        r = np.vstack([r, r[:1]])
+        r_dot = np.vstack([r_dot, r_dot[:1]])
+    msg = JointTrajectory()
+    if stamp is not None:
+        msg.header.stamp = stamp
+    msg.joint_names = [str(n) for n in joint_names]
+    msg.points = [JointTrajectoryPoint(positions=rk.tolist(), velocities=vk.tolist(),
+                                       time_from_start=duration(tk))
+                  for tk, rk, vk in zip(t.tolist(), r, r_dot)]
+    return msg
+
+
+def key_value_text(v) -> str:
+    """A figure as KeyValue text: repr of floats (round-trips), true/false, JSON for lists."""
+    if hasattr(v, 'item') and getattr(v, 'ndim', 1) == 0:
+        v = v.item()
+    if isinstance(v, bool):
+        return 'true' if v else 'false'
+    if isinstance(v, float):
+        return repr(v)
+    if isinstance(v, str):
+        return v
+    try:
+        return json.dumps(v, default=lambda o: o.tolist() if hasattr(o, 'tolist') else str(o))
+    except (TypeError, ValueError):
+        return str(v)
+
+
+def key_values(figures: Mapping) -> list[KeyValue]:
+    return [KeyValue(key=str(k), value=key_value_text(v)) for k, v in figures.items()]
+
+
+def summary_figures(result, values: Mapping | None = None) -> dict:
+    """Every figure of a result (evaluation, optimizer statistics) then the run's parameters."""
+    figures = {}
+    if result is not None:
+        figures['objective'] = result.objective
+        figures.update(result.to_dict())
+    for k, v in (values or {}).items():
+        figures.setdefault(k, v)
+    return figures
+
+
+def fill_result(target, result, values: Mapping | None = None, message: str | None = None, stamp=None,
+                waypoints: int | None = None, cancelled: bool = False):
+    """Fill an OptimizeGait response or action result from an OptimizationResult; returns target.
+
+    ``result=None`` (refusal before the optimizer ran) needs ``message``.  ``cancelled`` marks a
+    cancelled goal: success false, message starting with 'cancelled'.  The trajectory holds
+    ``waypoints`` (default values['waypoints'], else 100) samples plus the closing point.
+    """
+    values = dict(values or {})
+    target.summary = key_values(summary_figures(result, values))
+    if cancelled:
+        target.success = False
+        target.message = message or 'cancelled'
+        if not target.message.startswith('cancelled'):
+            target.message = 'cancelled: ' + target.message
+        return target
+    if result is None:
+        if not message:
+            raise ValueError('fill_result without a result needs a message')
+        target.success = False
+        target.message = message
+        return target
+    target.success = bool(result.success)
+    target.message = message or str(result.message)
+    if not result.success or result.evaluation is None:
+        if not target.message.startswith('failed'):
+            target.message = 'failed: ' + target.message
+        target.success = False
+        return target
+    ev = result.evaluation
+    n = int(waypoints or values.get('waypoints', 100))
+    t, r, r_dot = result.sample(n)
+    joint_names = getattr(ev.swimmer, 'joint_names', ('alpha1', 'alpha2'))
+    target.trajectory = joint_trajectory(joint_names, t, r, r_dot, float(result.period), stamp)
+    target.period = float(result.period)
+    target.forward_speed = float(ev.speed)
+    target.efficiency = float(ev.efficiency)
+    if not all(math.isfinite(x) for x in (target.period, target.forward_speed, target.efficiency)):
+        target.success = False
+        target.message = f'failed: non-finite figures (period {target.period}, speed {target.forward_speed})'
+    return target
+
+
+def feedback(feedback_type, iteration: int, value: float, message: str = ''):
+    """An action feedback message from one optimizer progress call (iteration, value, message)."""
+    fb = feedback_type()
+    fb.iteration = max(int(iteration), 0)
+    fb.objective = float(value)
+    fb.stage = str(message)
+    return fb
