@@ -19,6 +19,7 @@ EXECUTABLES = {
     'bag_recorder': 'passive_swimmer_ros.nodes.bag_recorder:main',
     'bag_player': 'passive_swimmer_ros.nodes.bag_player:main',
     'passive_swimmer_bringup': 'passive_swimmer_ros.nodes.bringup:main',
+    'foxglove_server': 'passive_swimmer_ros.nodes.foxglove_server:main',
 }
 
 setup(
@@ -29,10 +30,11 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),
         ('share/' + PACKAGE + '/launch', glob('launch/*.launch.py')),
-        ('share/' + PACKAGE + '/config', glob('config/*.yaml')),
+        ('share/' + PACKAGE + '/config', sorted(glob('config/*.yaml') + glob('config/*.json'))),
         ('lib/' + PACKAGE, sorted(os.path.join('lib_wrappers', n) for n in EXECUTABLES)),
     ],
-    install_requires=['setuptools', 'numpy', 'scipy', 'matplotlib', 'mcap', 'rosbags', 'PyYAML'],
+    install_requires=['setuptools', 'numpy', 'scipy', 'matplotlib', 'pillow', 'mcap', 'rosbags', 'PyYAML',
+                      'foxglove-sdk'],
     zip_safe=True,
     maintainer='passive_swimmer_ros developers',
     maintainer_email='dev@passive-swimmer.invalid',
