@@ -1,0 +1,429 @@
+"""Animated GIF of the swimmer swimming (no ROS): ``passive-swimmer animate`` and ``passive-swimmer media``.
+
+A :class:`SwimMotion` is the shape r(t) and the body (middle-link) pose g(t) = (x, y, theta) in the
+world at the frame times, with the swimmer whose links are drawn:
+
+* :func:`motion_from_bag` reads ``joint_states`` and ``pose`` of a recorded bag (bag reader,
+  rosbags' CDR decoder) and samples them at the frame times;
+* :func:`motion_from_gait` computes them from a gait: one period of r(t) and r_dot(t) (the passive
+  joint's exact response for a passive gait), the body velocity xi = -A(r) r_dot in the middle-link
+  frame and its exact reconstruction over a cycle (physics/reconstruction.trajectory); cycle k is
+  the first cycle moved by the net displacement g_T to the k-th power (left translation);
+* :func:`motion_from_optimization` optimizes a gait first (speed | efficiency | fully-actuated).
+
+:func:`render_gif` draws each frame: the links (world poses of each link, a loop over
+``swimmer.link_poses`` so any number of links works), the trail of the body frame, and an inset
+with the gait in shape space (alpha1, alpha2) and the current shape; written with matplotlib's
+Pillow writer.  :func:`write_media` regenerates the README's pictures (docs/media/swim.gif and
+docs/media/ccf.png, the CCF map with the optimal gaits).
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..parameters import MODEL_PARAMS, OPTIMIZER_PARAMS
+from ..physics.reconstruction import se2_compose, trajectory
+
+LINK_COLORS = ('#1f4e79', '#c0392b', '#1f4e79', '#7f8c8d', '#27ae60', '#8e44ad')
+"""Driven-side link, middle (body frame) link, ... (cycled for longer chains)."""
+
+
+@dataclass
+class SwimMotion:
+    """What one animation shows, at the frame times ``t``."""
+
+    swimmer: object            # physics Swimmer (link_lengths, link_poses(r), kind)
+    t: np.ndarray              # (n,) s
+    r: np.ndarray              # (n, J) joint angles
+    pose: np.ndarray           # (n, 3) body (middle link) x, y, theta in the world
+    gait: np.ndarray           # (m, J) one closed cycle of the shape (inset); may equal r
+    title: str = ''
+
+    def __post_init__(self):
+        self.t = np.asarray(self.t, float)
+        self.r = np.atleast_2d(np.asarray(self.r, float))
+        self.pose = np.atleast_2d(np.asarray(self.pose, float))
+        self.gait = np.atleast_2d(np.asarray(self.gait, float))
+        n = self.t.shape[0]
+        if n < 2:
+            raise ValueError(f'an animation needs at least 2 frames (got {n})')
+        if self.r.shape[0] != n or self.pose.shape != (n, 3):
+            raise ValueError(f'shapes of t {self.t.shape}, r {self.r.shape} and pose {self.pose.shape} do not agree')
+        if not (np.all(np.isfinite(self.r)) and np.all(np.isfinite(self.pose))):
+            raise ValueError('the motion has non-finite joint angles or poses')
+
+
+def link_segments(swimmer, r, pose) -> np.ndarray:
+    """World end points of every link: (n, links, 2 ends, 2 xy) for shapes r (n, J), body poses (n, 3)."""
+    r = np.atleast_2d(np.asarray(r, float))
+    pose = np.atleast_2d(np.asarray(pose, float))
+    links = np.asarray(swimmer.link_poses(r))               # (n, links, 3) in the middle-link frame
+    lengths = np.asarray(swimmer.link_lengths, float)
+    c, s = np.cos(pose[:, 2]), np.sin(pose[:, 2])
+    out = np.empty(links.shape[:2] + (2, 2))
+    for i, half in enumerate(0.5 * lengths):               # any number of links
+        x, y, th = links[:, i, 0], links[:, i, 1], links[:, i, 2]
+        cx = pose[:, 0] + c * x - s * y
+        cy = pose[:, 1] + s * x + c * y
+        ang = pose[:, 2] + th
+        dx, dy = half * np.cos(ang), half * np.sin(ang)
+        out[:, i, 0, 0], out[:, i, 0, 1] = cx - dx, cy - dy
+        out[:, i, 1, 0], out[:, i, 1, 1] = cx + dx, cy + dy
+    return out
+
+
+# ------------------------------------------------------------------------------------------------
+# motions
+# ------------------------------------------------------------------------------------------------
+
+def body_trajectory(swimmer, r, r_dot, period: float) -> tuple[np.ndarray, np.ndarray]:
+    """(poses at the phases j/n of one cycle (n, 3), net displacement over the cycle (3,)), g(0) = identity.
+
+    r, r_dot: (n, J) at t_j = j T / n.  xi per unit phase = -A(r) r_dot T (middle-link frame).
+    """
+    geo = swimmer.local(np.asarray(r, float))
+    xi = -np.einsum('...ij,...j->...i', geo.A, np.asarray(r_dot, float) * float(period))
+    g = trajectory(xi)
+    from ..physics.reconstruction import net_displacement
+    return g, np.asarray(net_displacement(xi), float)
+
+
+def motion_from_gait(swimmer, t, r, r_dot, period: float, cycles: float = 4.0, frames_per_cycle: int = 30,
+                     title: str = '') -> SwimMotion:
+    """The swimmer executing one sampled period (t, r, r_dot at t_j = j T / n) for ``cycles`` cycles."""
+    if not (math.isfinite(period) and period > 0):
+        raise ValueError(f'period must be > 0 (got {period})')
+    if not (math.isfinite(cycles) and 0 < cycles <= 1000):
+        raise ValueError(f'cycles must be in (0, 1000] (got {cycles})')
+    if not 2 <= int(frames_per_cycle) <= 1000:
+        raise ValueError(f'frames per cycle must be 2..1000 (got {frames_per_cycle})')
+    r = np.asarray(r, float)
+    n = r.shape[0]
+    g_cycle, g_T = body_trajectory(swimmer, r, r_dot, period)
+    frames = int(round(cycles * frames_per_cycle))
+    phase = np.arange(frames + 1) / frames_per_cycle          # in cycles
+    k = np.floor(phase).astype(int)
+    within = phase - k
+    # shape and in-cycle pose at each frame phase: periodic interpolation of the samples
+    grid = np.arange(n + 1) / n
+    r_closed = np.vstack([r, r[:1]])
+    g_closed = np.vstack([g_cycle, g_T[None, :]])
+    rf = np.stack([np.interp(within, grid, r_closed[:, j]) for j in range(r.shape[1])], axis=-1)
+    gf = np.stack([np.interp(within, grid, g_closed[:, j]) for j in range(3)], axis=-1)
+    # cycle k starts at g_T^k
+    powers = [np.zeros(3)]
+    for _ in range(int(k.max())):
+        powers.append(se2_compose(powers[-1], g_T))
+    start = np.asarray(powers)[k]
+    pose = se2_compose(start, gf)
+    return SwimMotion(swimmer, phase * period, rf, pose, r_closed, title)
+
+
+def motion_from_result(result, cycles: float = 4.0, frames_per_cycle: int = 30, samples: int = 256,
+                       title: str | None = None) -> SwimMotion:
+    """The gait of an OptimizationResult (passive joint: its exact response)."""
+    if not result.success or result.evaluation is None:
+        raise ValueError(f'no gait to animate: {result.message}')
+    t, r, r_dot = result.sample(samples)
+    if title is None:
+        ev = result.evaluation
+        title = (f'{ev.swimmer.kind}, {result.objective} optimum: T = {result.period:.3g} s, '
+                 f'speed {ev.speed:.3g} L/s')
+    return motion_from_gait(result.evaluation.swimmer, t, r, r_dot, float(result.period), cycles,
+                            frames_per_cycle, title)
+
+
+def motion_from_optimization(swimmer, objective: str, cycles: float = 4.0, frames_per_cycle: int = 30,
+                             progress=None, **optimizer_kw) -> SwimMotion:
+    from ..optimize import optimize_gait
+    res = optimize_gait(swimmer, objective=objective, progress=progress, **optimizer_kw)
+    if not res.success:
+        raise RuntimeError(f'optimization failed: {res.message}')
+    return motion_from_result(res, cycles, frames_per_cycle)
+
+
+def motion_from_bag(path, swimmer=None, fps: float = 20.0, speedup: float = 1.0, start: float = 0.0,
+                    duration: float | None = None, max_frames: int = 600,
+                    joint_states: str | None = None, pose: str | None = None) -> SwimMotion:
+    """joint_states and pose of a bag, sampled at ``fps`` frames per second of GIF time.
+
+    ``speedup`` s of bag time per s of GIF; ``start`` s after the first joint state; ``duration``
+    s of bag time (default: to the end, at most ``max_frames`` frames).  The swimmer model comes
+    from the bag's optimizer summary (swimmer, link_lengths) unless given.
+    """
+    from ..bag.analysis import JOINT_STATE_TYPE, POSE_TYPE, SUMMARY_TYPE, _pick_topic, load
+    from ..bag.reader import BagReader
+    if not (fps > 0 and speedup > 0 and start >= 0 and max_frames >= 2):
+        raise ValueError(f'need fps > 0, speedup > 0, start >= 0, max_frames >= 2 (got {fps}, {speedup}, '
+                         f'{start}, {max_frames})')
+    with BagReader(path) as reader:
+        js = _pick_topic(reader, 'joint_states', JOINT_STATE_TYPE, joint_states, True)
+        ps = _pick_topic(reader, 'pose', POSE_TYPE, pose, True)
+        summary = _pick_topic(reader, 'summary', SUMMARY_TYPE, None, False)
+        series, summaries = load(reader, js, ps, summary)
+    if swimmer is None:
+        swimmer = _swimmer_from_summary(summaries[-1][1] if summaries else {})
+    t0 = series.t[0] + start
+    t_end = series.t[-1] if duration is None else min(series.t[-1], t0 + duration)
+    if t_end <= t0:
+        raise ValueError(f'the bag has {series.t[-1] - series.t[0]:.3g} s of joint states; start {start} s '
+                         f'leaves nothing to show')
+    step = speedup / fps
+    frames = min(int((t_end - t0) / step) + 1, int(max_frames))
+    tf = t0 + step * np.arange(frames)
+    r = np.stack([np.interp(tf, series.t, series.alpha[:, j]) for j in range(series.alpha.shape[1])], axis=-1)
+    pose_f = np.stack([np.interp(tf, series.pose_t, series.pose[:, j]) for j in range(3)], axis=-1)
+    inside = (series.t >= t0) & (series.t <= tf[-1])
+    title = f'{Path(path).name}: {swimmer.kind}, {tf[-1] - tf[0]:.3g} s of bag time at {speedup:g}x'
+    return SwimMotion(swimmer, tf - series.t[0], r, pose_f, series.alpha[inside], title)
+
+
+def _swimmer_from_summary(values: dict):
+    from ..parameters import model_from
+    params = {s.name: s.default for s in MODEL_PARAMS}
+    for spec in MODEL_PARAMS:
+        if spec.name in values:
+            v = values[spec.name]
+            v = [float(x) for x in v] if spec.kind == 'double_array' else v
+            checked, err = spec.check(float(v) if spec.kind == 'double' else v)
+            if err is None:
+                params[spec.name] = checked
+    return model_from(params)
+
+
+# ------------------------------------------------------------------------------------------------
+# drawing
+# ------------------------------------------------------------------------------------------------
+
+def render_gif(motion: SwimMotion, path, fps: float = 20.0, dpi: int = 80, size=(6.4, 4.0), trail: bool = True,
+               progress=None) -> Path:
+    """Write the animated GIF; returns its path."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    if not fps > 0:
+        raise ValueError(f'fps must be > 0 (got {fps})')
+    path = Path(path)
+    if path.suffix.lower() != '.gif':
+        raise ValueError(f'the animation is written as a GIF: the file name must end in .gif (got {path})')
+    path.parent.mkdir(parents=True, exist_ok=True)
+    seg = link_segments(motion.swimmer, motion.r, motion.pose)       # (n, links, 2, 2)
+    pts = seg.reshape(seg.shape[0], -1, 2)
+    pad = 0.15 * float(sum(motion.swimmer.link_lengths))
+    lo, hi = pts.min(axis=(0, 1)) - pad, pts.max(axis=(0, 1)) + pad
+    centre, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    aspect = size[0] / size[1]
+    half = np.array([max(half[0], half[1] * aspect), max(half[1], half[0] / aspect)])
+
+    fig = plt.figure(figsize=size, dpi=dpi)
+    ax = fig.add_axes([0.02, 0.02, 0.96, 0.86])
+    ax.set_xlim(centre[0] - half[0], centre[0] + half[0])
+    ax.set_ylim(centre[1] - half[1], centre[1] + half[1])
+    ax.set_aspect('equal')
+    ax.set_xticks([])
+    ax.set_yticks([])
+    ax.grid(False)
+    for s in ax.spines.values():
+        s.set_color('0.8')
+    fig.suptitle(motion.title, fontsize=9, y=0.985)
+    trail_line, = ax.plot([], [], color='#e67e22', lw=1.2, alpha=0.9, label='body frame trail')
+    body_dot, = ax.plot([], [], 'o', color='#e67e22', ms=3)
+    link_lines = [ax.plot([], [], color=LINK_COLORS[i % len(LINK_COLORS)], lw=4, solid_capstyle='round')[0]
+                  for i in range(seg.shape[1])]
+    joints, = ax.plot([], [], 'o', color='k', ms=3.5, zorder=5)
+    clock = ax.text(0.01, 0.02, '', transform=ax.transAxes, fontsize=8, color='0.3')
+    # inset: the gait in shape space (first two joints) with the current shape
+    ins = ax.inset_axes([0.72, 0.62, 0.27, 0.36])
+    g = motion.gait[:, :2] if motion.gait.shape[1] >= 2 else np.column_stack([motion.gait[:, 0], 0 * motion.gait[:, 0]])
+    rr = motion.r[:, :2] if motion.r.shape[1] >= 2 else np.column_stack([motion.r[:, 0], 0 * motion.r[:, 0]])
+    ins.plot(g[:, 0], g[:, 1], color='0.35', lw=1)
+    span = max(float(np.ptp(np.vstack([g, rr]), axis=0).max()), 1e-6)
+    mid = 0.5 * (np.vstack([g, rr]).max(axis=0) + np.vstack([g, rr]).min(axis=0))
+    ins.set_xlim(mid[0] - 0.65 * span, mid[0] + 0.65 * span)
+    ins.set_ylim(mid[1] - 0.65 * span, mid[1] + 0.65 * span)
+    ins.set_aspect('equal')
+    ins.tick_params(labelsize=6, length=2, pad=1)
+    ins.set_xlabel(r'$\alpha_1$', fontsize=7, labelpad=0)
+    ins.set_ylabel(r'$\alpha_2$', fontsize=7, labelpad=0)
+    ins.patch.set_alpha(0.85)
+    current, = ins.plot([], [], 'o', color='#c0392b', ms=4)
+
+    body = motion.pose[:, :2]
+
+    def draw(i):
+        if trail:
+            trail_line.set_data(body[:i + 1, 0], body[:i + 1, 1])
+        body_dot.set_data(body[i:i + 1, 0], body[i:i + 1, 1])
+        for j, line in enumerate(link_lines):
+            line.set_data(seg[i, j, :, 0], seg[i, j, :, 1])
+        ends = seg[i].reshape(-1, 2)
+        joints.set_data(ends[:, 0], ends[:, 1])
+        current.set_data(rr[i:i + 1, 0], rr[i:i + 1, 1])
+        clock.set_text(f't = {motion.t[i]:.2f} s')
+        if progress is not None and i % 50 == 0:
+            progress(f'frame {i + 1}/{len(motion.t)}')
+        return [trail_line, body_dot, joints, current, clock, *link_lines]
+
+    anim = FuncAnimation(fig, draw, frames=len(motion.t), blit=False)
+    try:
+        anim.save(str(path), writer=PillowWriter(fps=fps))
+    finally:
+        plt.close(fig)
+    return path
+
+
+def write_media(out_dir, swimmer_kind: str = 'purcell', progress=None, dpi: int = 80) -> list[Path]:
+    """The README's pictures: <out>/swim.gif (speed optimum swimming) and <out>/ccf.png (CCF map + optima)."""
+    from ..physics import make_swimmer
+    from .comparisons import StudyOptions, run_study
+    from .figures import figure_ccf_gaits
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    say = progress or (lambda _m: None)
+    say(f'optimizing the {swimmer_kind} speed gait')
+    motion = motion_from_optimization(make_swimmer(swimmer_kind), 'speed', cycles=6, frames_per_cycle=24)
+    gif = render_gif(motion, out / 'swim.gif', fps=20, dpi=dpi, progress=say)
+    say(f'wrote {gif}; computing the CCF map and the optimal gaits')
+    _, result = run_study([swimmer_kind], StudyOptions(), progress=say, sections=('tables', 'maps'))
+    d = dict(result['swimmers'][swimmer_kind], joint_limit=result['options'].get('joint_limit'))
+    png = Path(figure_ccf_gaits(d, str(out / 'ccf.png'), dpi=110))
+    return [gif, png]
+
+
+# ------------------------------------------------------------------------------------------------
+# CLI
+# ------------------------------------------------------------------------------------------------
+
+_SPECS = {s.name: s for s in OPTIMIZER_PARAMS}
+
+
+def _checked(name, value):
+    v, err = _SPECS[name].check(value)
+    if err:
+        raise ValueError(err)
+    return v
+
+
+def cmd_animate(args) -> int:
+    from ..physics import make_swimmer
+    say = (lambda m: None) if args.quiet else (lambda m: print(f'[animate] {m}', file=sys.stderr, flush=True))
+    if (args.bag is None) == (args.objective is None):
+        raise ValueError('give either --bag DIR or --objective speed|efficiency|fully-actuated')
+    swimmer = None
+    if args.swimmer is not None or args.objective is not None:
+        swimmer = make_swimmer(_checked('swimmer', args.swimmer or 'purcell'),
+                               stiffness=_checked('stiffness', args.stiffness))
+    t0 = time.perf_counter()
+    if args.bag is not None:
+        motion = motion_from_bag(args.bag, swimmer, fps=args.fps, speedup=args.speedup, start=args.start,
+                                 duration=args.duration, max_frames=args.max_frames)
+    else:
+        say(f'optimizing the {swimmer.kind} {args.objective} gait')
+        motion = motion_from_optimization(
+            swimmer, args.objective, cycles=args.cycles, frames_per_cycle=args.frames_per_cycle,
+            fourier_order=_checked('fourier_order', args.fourier_order),
+            joint_limit=_checked('joint_limit', args.joint_limit))
+    out = render_gif(motion, args.out, fps=args.fps, dpi=args.dpi, progress=say)
+    say(f'{len(motion.t)} frames in {time.perf_counter() - t0:.1f} s')
+    print(out)
+    return 0
+
+
+def cmd_media(args) -> int:
+    say = lambda m: print(f'[media] {m}', file=sys.stderr, flush=True)  # noqa: E731
+    for p in write_media(args.out, _checked('swimmer', args.swimmer), progress=say, dpi=args.dpi):
+        print(p)
+    return 0
+
+
+def _guard(name, fn):
+    def run(args):
+        try:
+            return int(fn(args) or 0)
+        except ValueError as exc:
+            print(f'passive-swimmer {name}: error: {" ".join(str(exc).split())}', file=sys.stderr)
+            return 2
+        except KeyboardInterrupt:
+            print(f'passive-swimmer {name}: interrupted', file=sys.stderr)
+            return 130
+        except Exception as exc:  # noqa: BLE001 - the CLI contract: one line, never a traceback
+            print(f'passive-swimmer {name}: failed: {type(exc).__name__}: {" ".join(str(exc).split())}',
+                  file=sys.stderr)
+            return 1
+    return run
+
+
+def _positive(kind):
+    def parse(text):
+        try:
+            v = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f'expected a number (got {text!r})') from None
+        if not v > 0:
+            raise argparse.ArgumentTypeError(f'must be > 0 (got {text})')
+        return v
+    return parse
+
+
+def register(subparsers):
+    """Add `animate` and `media` to the package CLI's subparsers."""
+    p = subparsers.add_parser('animate', help='animated GIF of the swimmer swimming (from a bag or an optimum)',
+                              description='Links, the trail of the body frame and an inset of the gait in shape '
+                                          'space, from a recorded bag (--bag) or from an optimal gait computed '
+                                          'on the fly (--objective).')
+    src = p.add_argument_group('source')
+    src.add_argument('--bag', metavar='DIR', help='bag directory or .mcap file (joint_states and pose)')
+    src.add_argument('--objective', choices=('speed', 'efficiency', 'fully-actuated'), help='optimize this gait')
+    src.add_argument('--swimmer', help='purcell | tlink (default purcell; for a bag: the one in its summary)')
+    src.add_argument('--stiffness', type=float, default=_SPECS['stiffness'].default)
+    src.add_argument('--fourier-order', type=int, default=_SPECS['fourier_order'].default)
+    src.add_argument('--joint-limit', type=float, default=_SPECS['joint_limit'].default)
+    src.add_argument('--cycles', type=_positive(float), default=4.0, help='cycles shown (optimum; default 4)')
+    src.add_argument('--frames-per-cycle', type=_positive(int), default=30, help='(optimum; default 30)')
+    src.add_argument('--speedup', type=_positive(float), default=1.0, help='bag seconds per GIF second (bag)')
+    src.add_argument('--start', type=float, default=0.0, help='s after the first joint state (bag)')
+    src.add_argument('--duration', type=_positive(float), help='s of bag time (bag; default to the end)')
+    src.add_argument('--max-frames', type=_positive(int), default=600, help='(bag; default 600)')
+    p.add_argument('--out', required=True, metavar='FILE.gif')
+    p.add_argument('--fps', type=_positive(float), default=20.0)
+    p.add_argument('--dpi', type=_positive(int), default=80)
+    p.add_argument('--quiet', action='store_true', help='no progress on stderr')
+    p.set_defaults(func=_guard('animate', cmd_animate))
+    m = subparsers.add_parser('media', help="regenerate the README's animation and CCF figure (docs/media)",
+                              description='Writes OUT/swim.gif (the speed-optimal gait swimming) and OUT/ccf.png '
+                                          '(the CCF map with the optimal gaits).')
+    m.add_argument('--out', default=os.path.join('docs', 'media'), metavar='DIR', help='(default docs/media)')
+    m.add_argument('--swimmer', default='purcell')
+    m.add_argument('--dpi', type=_positive(int), default=80, help='GIF resolution (default 80)')
+    m.set_defaults(func=_guard('media', cmd_media))
+    return subparsers
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):   # one line, exit code 2
+        self.exit(2, f'{self.prog}: error: {message}\n')
+
+
+def main(argv=None) -> int:
+    """`python -m passive_swimmer_ros.analysis.animation animate|media ...` (until cli.py registers it)."""
+    parser = _Parser(prog='passive-swimmer')
+    register(parser.add_subparsers(dest='command', parser_class=_Parser))
+    args = parser.parse_args(argv)
+    if not getattr(args, 'func', None):
+        parser.print_help()
+        return 2
+    return args.func(args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
