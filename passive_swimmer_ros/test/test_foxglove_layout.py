@@ -66,3 +66,17 @@ def test_layout_panels_and_message_paths():
     script = layout['userNodes']['swimmer-power']['sourceCode']
     assert f'"{SCRIPT_OUTPUT}"' in script and '"/joint_states"' in script
     assert layout['configById']['RawMessages!summary']['topicPath'] in served
+
+
+def test_installed_executable_and_layout():
+    """./run setup installs the ros2-run wrapper, the console script and the layout into the venv prefix."""
+    import os
+    import subprocess
+    import sys
+    prefix = Path(sys.prefix)
+    for exe in (prefix / 'lib' / 'passive_swimmer_ros' / 'foxglove_server', prefix / 'bin' / 'foxglove_server'):
+        assert exe.is_file() and os.access(exe, os.X_OK), f'{exe} missing: run ./run setup'
+        out = subprocess.run([str(exe), '--help'], capture_output=True, text=True, timeout=60)
+        assert out.returncode == 0 and 'usage: foxglove_server' in out.stdout, out.stderr
+    installed = prefix / 'share' / 'passive_swimmer_ros' / 'config' / 'foxglove_layout.json'
+    assert json.loads(installed.read_text()) == json.loads(LAYOUT.read_text())

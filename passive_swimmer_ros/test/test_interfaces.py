@@ -7,6 +7,7 @@ and a client in another, on loopback in a domain of their own.
 from __future__ import annotations
 
 import math
+import re
 import threading
 import time
 
@@ -72,6 +73,23 @@ def test_generated_types_have_the_issue_fields():
     assert IsPaused.Response.get_fields_and_field_types() == {'paused': 'boolean'}
     assert PlayNext.Response.get_fields_and_field_types() == {'success': 'boolean'}
     assert Seek.Request.get_fields_and_field_types() == {'time': 'builtin_interfaces/Time'}
+
+
+def test_interface_package_is_installed_in_the_ament_index():
+    import sys
+    from pathlib import Path
+
+    from ament_index_python.packages import get_package_share_directory
+    share = Path(get_package_share_directory('passive_swimmer_interfaces'))
+    assert share.resolve() == (Path(sys.prefix) / 'share' / 'passive_swimmer_interfaces').resolve()
+    for name in ('srv/OptimizeGait.srv', 'action/OptimizeGait.action', 'srv/SetRate.srv', 'srv/Seek.srv',
+                 'package.xml'):
+        assert (share / name).is_file(), name
+    # the generated type descriptions carry the RIHS01 hashes (as every installed interface's do)
+    import json
+    hashes = json.loads((share / 'action' / 'OptimizeGait.json').read_text())['type_hashes']
+    entry = next(h for h in hashes if h['type_name'] == 'passive_swimmer_interfaces/action/OptimizeGait')
+    assert re.fullmatch(r'RIHS01_[0-9a-f]{64}', entry['hash_string'])
 
 
 # ------------------------------------------------------------------------------------------------
