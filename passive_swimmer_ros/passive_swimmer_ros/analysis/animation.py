@@ -260,7 +260,7 @@ def render_gif(motion: SwimMotion, path, fps: float = 20.0, dpi: int = 80, size=
 
     body = motion.pose[:, :2]
 
-    def draw(i):
+    def show(i):
         if trail:
             trail_line.set_data(body[:i + 1, 0], body[:i + 1, 1])
         body_dot.set_data(body[i:i + 1, 0], body[i:i + 1, 1])
@@ -270,11 +270,14 @@ def render_gif(motion: SwimMotion, path, fps: float = 20.0, dpi: int = 80, size=
         joints.set_data(ends[:, 0], ends[:, 1])
         current.set_data(rr[i:i + 1, 0], rr[i:i + 1, 1])
         clock.set_text(f't = {motion.t[i]:.2f} s')
-        if progress is not None and i % 50 == 0:
-            progress(f'frame {i + 1}/{len(motion.t)}')
         return [trail_line, body_dot, joints, current, clock, *link_lines]
 
-    anim = FuncAnimation(fig, draw, frames=len(motion.t), blit=False)
+    def draw(i):
+        if progress is not None and i % 50 == 0:
+            progress(f'frame {i + 1}/{len(motion.t)}')
+        return show(i)
+
+    anim = FuncAnimation(fig, draw, frames=len(motion.t), init_func=lambda: show(0), blit=False)
     try:
         anim.save(str(path), writer=PillowWriter(fps=fps))
     finally:
