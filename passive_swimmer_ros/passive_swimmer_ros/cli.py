@@ -1,48 +1,20 @@
 """`passive-swimmer`: offline command-line interface (no DDS).
 
 Thin adapter over the physics core, the optimizer, the analysis and the bag tools.  Output is
-human-readable by default and JSON with --json.  Bad arguments give one clear line on stderr
-and a non-zero exit code, never a traceback.
+human-readable by default and JSON with --json.  Every flag's type, range, choices and default
+come from :mod:`passive_swimmer_ros.parameters`; exit codes and error lines follow
+:mod:`passive_swimmer_ros.cli_contract` (2 bad input, 1 failure, one line on stderr).
 """
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 import numpy as np
 
-EXIT_USAGE = 2
-EXIT_FAILURE = 1
-
-
-class UsageError(Exception):
-    pass
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):  # one line, no usage dump
-        raise UsageError(f'{self.prog}: {message}')
-
-
-def _jsonable(o):
-    if isinstance(o, dict):
-        return {k: _jsonable(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [_jsonable(v) for v in o]
-    if isinstance(o, np.ndarray):
-        return _jsonable(o.tolist())
-    if isinstance(o, (np.floating,)):
-        return float(o)
-    if isinstance(o, (np.integer,)):
-        return int(o)
-    if isinstance(o, np.bool_):
-        return bool(o)
-    return o
-
-
-def print_json(obj):
-    print(json.dumps(_jsonable(obj), indent=2))
+from . import parameters as P
+from .cli_contract import EXIT_FAILURE, Failure, Parser, UsageError, add_command, image_path, print_json, run
+from .cli_contract import save_figure, time_limit
 
 
 def _fmt(v):
@@ -54,62 +26,74 @@ def _fmt(v):
 
 
 def print_table(d: dict, keys=None):
-    keys = keys or list(d)
+    keys = [k for k in (keys or list(d)) if k in d]
     width = max(len(k) for k in keys)
     for k in keys:
-        if k in d:
-            print(f'{k:<{width}}  {_fmt(d[k])}')
+        print(f'{k:<{width}}  {_fmt(d[k])}')
 
 
-def save_png(fig, path):
-    """Lay out, write and close a matplotlib figure; returns the path."""
-    import os
-
-    import matplotlib.pyplot as plt
-    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+# ---------------------------------------------------------------------------------- flags
+def add_swimmer_args(p, frame=None):
+    """The swimmer model flags (MODEL_PARAMS) and --frame (OPTIMIZER_PARAMS), from the table."""
+    for spec in P.MODEL_PARAMS:
+        P.add_argument(p, spec)
+    frame_spec = P.find(P.OPTIMIZER_PARAMS, 'frame')
+    P.add_argument(p, frame_spec, default=frame or frame_spec.default)
 
 
-def add_swimmer_args(p, frame='com-mean'):
-    p.add_argument('--swimmer', default='purcell', help='purcell | tlink (default purcell)')
-    p.add_argument('--stiffness', type=float, default=0.01, help='passive joint stiffness k (default 0.01)')
-    p.add_argument('--drag-ratio', type=float, default=2.0, help='lateral/tangential drag ratio (default 2)')
-    p.add_argument('--link-lengths', default='1/3,1/3,1/3', help='three link lengths (default 1/3,1/3,1/3)')
-    p.add_argument('--drag-coefficient', type=float, default=1.0, help='tangential drag per length (default 1)')
-    p.add_argument('--frame', default=frame, help=f'middle | com-mean | min-perturbation (default {frame})')
+def add_cli_arg(p, command: str, name: str, **overrides):
+    return P.add_argument(p, P.cli_param(command, name), **overrides)
+
+
+def add_drive_arg(p, command: str, name: str, **overrides):
+    """A drive's Fourier coefficients: strict list, odd count, peak |angle| <= MAX_JOINT_ANGLE (refused at parse time)."""
+    spec = P.cli_param(command, name)
+    action = P.add_argument(p, spec, **overrides)
+    parse = action.type
+
+    def drive(text):
+        values = parse(text)
+        reason = P.drive_error(values, name)
+        if reason:
+            raise argparse.ArgumentTypeError(reason)
+        return np.array(values, float)
+    drive.__name__ = name
+    action.type = drive
+    return action
 
 
 def _number(text):
-    text = text.strip()
-    if '/' in text:
-        a, b = text.split('/', 1)
-        return float(a) / float(b)
-    return float(text)
+    try:
+        return P.number(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'must be a number (got {text!r})') from None
 
 
 def swimmer_from_args(args):
     from .physics import make_swimmer
-    from .physics.frames import check_frame
-    try:
-        lengths = [_number(v) for v in str(args.link_lengths).split(',')]
-    except ValueError:
-        raise ValueError(f'--link-lengths must be three comma-separated numbers (got {args.link_lengths!r})')
-    args.frame = check_frame(args.frame)
-    return make_swimmer(args.swimmer, lengths, args.drag_ratio, args.drag_coefficient, args.stiffness)
+    return make_swimmer(args.swimmer, args.link_lengths, args.drag_ratio, args.drag_coefficient, args.stiffness)
 
 
+def _finite(d: dict, keys, what: str):
+    for k in keys:
+        if k in d and not np.all(np.isfinite(np.asarray(d[k], float))):
+            raise Failure(f'{what} gave a non-finite {k}')
+
+
+# ---------------------------------------------------------------------------------- commands
 def cmd_model(args):
     from .physics.ccf import ccf
     from .physics.frames import make_frame
+    shape, reason = P.cli_param('model', 'shape').check(args.shape)
+    if reason:
+        raise UsageError(f'{args.prog}: error: argument --shape: {reason}')
     sw = swimmer_from_args(args)
-    r = np.array(args.shape, float)
+    r = np.array(shape, float)
     frame = make_frame(sw, args.frame)
     out = {'swimmer': sw.kind, 'frame': frame.name, 'shape': r.tolist(),
            'local_connection': frame.connection(r).tolist(), 'metric': sw.metric(r).tolist(),
            'ccf': ccf(sw, r, frame).tolist()}
+    _finite(out, ('local_connection', 'metric', 'ccf'), 'the model')
     if args.json:
         print_json(out)
     else:
@@ -122,15 +106,20 @@ def cmd_model(args):
     return 0
 
 
+def _evaluate(sw, args, **kw):
+    from .physics import evaluate_gait
+    with time_limit(args.time_limit, 'the gait evaluation'):
+        return evaluate_gait(sw, args.alpha1, args.period, args.alpha2, frame=args.frame, **kw)
+
+
 def cmd_evaluate(args):
-    from .physics import evaluate_gait, fourier
+    if args.alpha2 is not None and args.linear:
+        raise UsageError(f'{args.prog}: error: --linear applies to the passive swimmer (use --stiffness, '
+                         'not --alpha2)')
     sw = swimmer_from_args(args)
-    c1 = fourier.parse_coefficients(args.alpha1)
-    c2 = fourier.parse_coefficients(args.alpha2) if args.alpha2 is not None else None
-    if c2 is not None and args.linear:
-        raise ValueError('--linear applies to the passive swimmer (use --stiffness, not --alpha2)')
-    ev = evaluate_gait(sw, c1, args.period, c2, frame=args.frame, waypoints=args.waypoints, linear=args.linear)
+    ev = _evaluate(sw, args, waypoints=args.waypoints, linear=args.linear)
     d = ev.to_dict()
+    _finite(d, ('displacement', 'energy', 'max_abs_alpha', 'alpha2_coefficients'), 'the evaluation')
     if args.json:
         print_json(d)
     else:
@@ -143,6 +132,8 @@ def cmd_evaluate(args):
 
 def cmd_bode(args):
     from .physics.passive import TransferFunction
+    if not args.wmin < args.wmax:
+        raise UsageError(f'{args.prog}: error: --wmin must be below --wmax (got {args.wmin:g} and {args.wmax:g})')
     sw = swimmer_from_args(args)
     tf = TransferFunction.of(sw)
     w = np.logspace(np.log10(args.wmin), np.log10(args.wmax), args.points)
@@ -150,6 +141,7 @@ def cmd_bode(args):
     out = {'swimmer': sw.kind, 'stiffness': sw.stiffness, 'K_eq': tf.K_eq, 'C_eq': tf.C_eq,
            'corner_frequency': tf.corner_frequency, 'omega': w.tolist(), 'magnitude_db': mag.tolist(),
            'phase_deg': ph.tolist()}
+    _finite(out, ('K_eq', 'C_eq', 'omega', 'magnitude_db', 'phase_deg'), 'the transfer function')
     if args.png:
         import matplotlib
         matplotlib.use('Agg')
@@ -164,7 +156,7 @@ def cmd_bode(args):
         b.set_ylabel('phase [deg]')
         b.set_xlabel('drive frequency ω [rad/s]')
         a.set_title(f'{sw.kind}: passive joint H(s) = s/(C_eq s + K_eq), k = {sw.stiffness:g}', fontsize=10)
-        out['png'] = save_png(fig, args.png)
+        out['png'] = save_figure(fig, args.png)
     if args.json:
         print_json(out)
     else:
@@ -177,19 +169,21 @@ def cmd_bode(args):
 
 
 def cmd_ccf(args):
-    from .physics import evaluate_gait, fourier
-    from .physics.ccf import ccf_grid
+    from .physics.ccf import ccf, ccf_grid
+    if args.alpha1 is None and (args.period is not None or args.alpha2 is not None):
+        raise UsageError(f'{args.prog}: error: --period and --alpha2 describe the --alpha1 overlay '
+                         '(give --alpha1 too)')
+    if args.alpha1 is not None and args.period is None:
+        raise UsageError(f'{args.prog}: error: the --alpha1 overlay needs its --period')
     sw = swimmer_from_args(args)
     g, D = ccf_grid(sw, args.extent, args.points, args.frame)
     comp = {'x': 0, 'y': 1, 'theta': 2}[args.component]
-    gait = None
-    if args.alpha1:
-        c1 = fourier.parse_coefficients(args.alpha1)
-        c2 = fourier.parse_coefficients(args.alpha2) if args.alpha2 else None
-        gait = evaluate_gait(sw, c1, args.period, c2, frame=args.frame)
+    gait = _evaluate(sw, args) if args.alpha1 is not None else None
+    if not np.all(np.isfinite(D[..., comp])):
+        raise Failure('the constraint curvature is not finite on the grid')
     out = {'swimmer': sw.kind, 'frame': args.frame, 'component': args.component, 'extent': args.extent,
            'points': args.points, 'min': float(D[..., comp].min()), 'max': float(D[..., comp].max()),
-           'centre': float(D[args.points // 2, args.points // 2, comp])}
+           'centre': float(ccf(sw, np.zeros(2), args.frame)[comp])}
     if args.png:
         import matplotlib
         matplotlib.use('Agg')
@@ -209,7 +203,7 @@ def cmd_ccf(args):
         ax.set_ylabel('α2 [rad] (passive)')
         ax.set_aspect('equal')
         ax.set_title(f'{sw.kind}: constraint curvature D(-A)_{args.component}, {args.frame} frame', fontsize=10)
-        out['png'] = save_png(fig, args.png)
+        out['png'] = save_figure(fig, args.png)
     if args.json:
         print_json(out)
     else:
@@ -219,18 +213,16 @@ def cmd_ccf(args):
 
 def cmd_optimize(args):
     from .optimize import optimize_gait
+    power_given = args.power is not None
+    if power_given and args.objective != 'fully-actuated':
+        raise UsageError(f'{args.prog}: error: --power applies to --objective fully-actuated '
+                         '(a passive gait has its own power)')
     sw = swimmer_from_args(args)
 
     def progress(it, value, label):
         print(f'[{label}] iteration {it}: objective {value:.6g}', file=sys.stderr, flush=True)
 
-    extra = {}
-    if args.power is not None:
-        if args.objective != 'fully-actuated':
-            raise ValueError('--power applies to --objective fully-actuated (a passive gait has its own power)')
-        if not args.power > 0:
-            raise ValueError(f'--power must be > 0 (got {args.power})')
-        extra['power'] = args.power
+    extra = {'power': args.power} if power_given else {}
     res = optimize_gait(sw, args.objective, fourier_order=args.fourier_order, joint_limit=args.joint_limit,
                         frame=args.frame, waypoints=args.waypoints, max_iterations=args.max_iterations,
                         progress=None if args.quiet else progress, **extra)
@@ -245,97 +237,81 @@ def cmd_optimize(args):
                             'max_abs_alpha', 'max_abs_torque', 'iterations', 'evaluations', 'wall_time',
                             'displacement_per_path_length', 'g_x', 's', 'power', 'speed_at_power',
                             'stopping_criterion'])
-    return 0 if res.success else EXIT_FAILURE
+    if not res.success:
+        print(f'{args.prog}: error: no optimum: {" ".join(str(res.message).split())}', file=sys.stderr)
+        return EXIT_FAILURE
+    return 0
+
+
+# ---------------------------------------------------------------------------------- parser
+BOUNDS_EPILOG = (f'Bounds: a drive may not bend a joint beyond {P.MAX_JOINT_ANGLE:.4g} rad (pi: a larger angle '
+                 f'folds one link through its neighbour); periods {P.PERIOD_RANGE[0]:g}..{P.PERIOD_RANGE[1]:g} s; at '
+                 f'most {P.MAX_WAYPOINTS} waypoints, {P.MAX_FOURIER_ORDER} harmonics. Exit codes: 0 success, '
+                 '2 bad input, 1 computation or I/O failure (one line on stderr).')
 
 
 def build_parser():
-    p = _Parser(prog='passive-swimmer', description='Optimal gaits of viscous three-link swimmers with a '
-                'passive elastic joint (offline tools; no DDS).')
-    sub = p.add_subparsers(dest='command', parser_class=_Parser)
+    p = Parser(prog='passive-swimmer', description='Optimal gaits of viscous three-link swimmers with a '
+               'passive elastic joint (offline tools; no DDS).', epilog=BOUNDS_EPILOG)
+    sub = p.add_subparsers(dest='command', parser_class=Parser)
 
-    m = sub.add_parser('model', help='local connection, metric and CCF at one shape')
+    m = add_command(sub, 'model', cmd_model, help='local connection, metric and CCF at one shape')
     add_swimmer_args(m, frame='middle')   # the raw connection's frame (SPEC 1) unless asked
-    m.add_argument('--shape', nargs=2, type=float, required=True, metavar=('A1', 'A2'))
-    m.add_argument('--json', action='store_true')
-    m.set_defaults(func=cmd_model)
+    m.add_argument('--shape', nargs=2, required=True, metavar=('A1', 'A2'), type=_number,
+                   help=P.cli_param('model', 'shape').help())
+    m.add_argument('--json', action='store_true', help='machine-readable output')
 
-    e = sub.add_parser('evaluate', help='evaluate one gait (passive with --stiffness, or --alpha2)')
+    e = add_command(sub, 'evaluate', cmd_evaluate, help='evaluate one gait (passive with --stiffness, or --alpha2)',
+                    epilog=BOUNDS_EPILOG)
     add_swimmer_args(e)
-    e.add_argument('--period', type=float, required=True, help='gait period T [s]')
-    e.add_argument('--alpha1', required=True, help='drive coefficients c0,c1,s1,c2,s2,... [rad]')
-    e.add_argument('--alpha2', help='prescribed second joint (fully actuated); omit for the passive joint')
+    add_cli_arg(e, 'evaluate', 'period', required=True, default=None)
+    add_drive_arg(e, 'evaluate', 'alpha1', required=True)
+    add_drive_arg(e, 'evaluate', 'alpha2')
     e.add_argument('--linear', action='store_true', help='passive response from the transfer function H(s)')
-    e.add_argument('--waypoints', type=int, default=128)
-    e.add_argument('--json', action='store_true')
-    e.set_defaults(func=cmd_evaluate)
+    add_cli_arg(e, 'evaluate', 'waypoints')
+    add_cli_arg(e, 'evaluate', 'time_limit')
+    e.add_argument('--json', action='store_true', help='machine-readable output')
 
-    b = sub.add_parser('bode', help='Bode data of the passive joint transfer function')
+    b = add_command(sub, 'bode', cmd_bode, help='Bode data of the passive joint transfer function')
     add_swimmer_args(b)
-    b.add_argument('--wmin', type=float, default=1e-2)
-    b.add_argument('--wmax', type=float, default=1e2)
-    b.add_argument('--points', type=int, default=200)
-    b.add_argument('--png', help='write a Bode plot PNG')
-    b.add_argument('--json', action='store_true')
-    b.set_defaults(func=cmd_bode)
+    for name in ('wmin', 'wmax', 'points'):
+        add_cli_arg(b, 'bode', name)
+    b.add_argument('--png', type=image_path, metavar='FILE',
+                   help=f'write the Bode plot here (format from the extension: {", ".join(P.IMAGE_FORMATS)})')
+    b.add_argument('--json', action='store_true', help='machine-readable output')
 
-    c = sub.add_parser('ccf', help='constraint curvature heat map (optionally with a gait)')
+    c = add_command(sub, 'ccf', cmd_ccf, help='constraint curvature heat map (optionally with a gait)',
+                    epilog=BOUNDS_EPILOG)
     add_swimmer_args(c)
-    c.add_argument('--component', choices=('x', 'y', 'theta'), default='x')
-    c.add_argument('--extent', type=float, default=2.5)
-    c.add_argument('--points', type=int, default=101)
-    c.add_argument('--alpha1', help='overlay the gait with this drive')
-    c.add_argument('--alpha2', help='second joint coefficients (fully actuated overlay)')
-    c.add_argument('--period', type=float, default=1.6)
-    c.add_argument('--png')
-    c.add_argument('--json', action='store_true')
-    c.set_defaults(func=cmd_ccf)
+    for name in ('component', 'extent', 'points'):
+        add_cli_arg(c, 'ccf', name)
+    add_drive_arg(c, 'ccf', 'alpha1')
+    add_drive_arg(c, 'ccf', 'alpha2')
+    add_cli_arg(c, 'ccf', 'period')
+    add_cli_arg(c, 'ccf', 'time_limit')
+    c.add_argument('--png', type=image_path, metavar='FILE',
+                   help=f'write the map here (format from the extension: {", ".join(P.IMAGE_FORMATS)})')
+    c.add_argument('--json', action='store_true', help='machine-readable output')
 
-    o = sub.add_parser('optimize', help='optimal gait (speed | efficiency | fully-actuated)')
+    o = add_command(sub, 'optimize', cmd_optimize, help='optimal gait (speed | efficiency | fully-actuated)')
     add_swimmer_args(o)
     o.add_argument('--objective', required=True, choices=('speed', 'efficiency', 'fully-actuated'))
-    o.add_argument('--fourier-order', type=int, default=4)
-    o.add_argument('--joint-limit', type=float, default=2.0)
-    o.add_argument('--waypoints', type=int, default=100)
-    o.add_argument('--max-iterations', type=int, default=200)
-    o.add_argument('--power', type=float, help='fully actuated: execute at this constant power (default 1e-3)')
+    for spec in P.OPTIMIZER_PARAMS[len(P.MODEL_PARAMS):]:
+        if spec.name != 'frame':
+            P.add_argument(o, spec)
+    add_cli_arg(o, 'optimize', 'power', default=None)
     o.add_argument('--quiet', action='store_true', help='no progress on stderr')
-    o.add_argument('--json', action='store_true')
-    o.set_defaults(func=cmd_optimize)
+    o.add_argument('--json', action='store_true', help='machine-readable output')
 
-    for module in ('passive_swimmer_ros.analysis.cli', 'passive_swimmer_ros.bag.cli'):
-        try:
-            mod = __import__(module, fromlist=['register'])
-        except ImportError:
-            continue
-        register = getattr(mod, 'register', None)
-        if register is not None:
-            register(sub)
+    from .analysis.cli import register as register_analysis
+    from .bag.cli import register as register_bag
+    register_analysis(sub)
+    register_bag(sub)
     return p
 
 
 def main(argv=None) -> int:
-    parser = build_parser()
-    try:
-        args = parser.parse_args(argv)
-        if not getattr(args, 'func', None):
-            parser.print_help()
-            return EXIT_USAGE
-        return int(args.func(args) or 0)
-    except UsageError as exc:
-        print(str(exc), file=sys.stderr)
-        return EXIT_USAGE
-    except BrokenPipeError:      # output piped into e.g. `head`: not an error
-        sys.stdout = None
-        return 0
-    except (ValueError, OSError) as exc:
-        print(f'passive-swimmer: error: {exc}', file=sys.stderr)
-        return EXIT_USAGE
-    except KeyboardInterrupt:
-        print('passive-swimmer: interrupted', file=sys.stderr)
-        return 130
-    except Exception as exc:  # last resort: still one line
-        print(f'passive-swimmer: failed: {type(exc).__name__}: {exc}', file=sys.stderr)
-        return EXIT_FAILURE
+    return run(build_parser(), argv)
 
 
 if __name__ == '__main__':

@@ -1,30 +1,81 @@
 """The parameters of the package: one ROS-free table of every limit, choice and default.
 
-Node descriptors (``nodes``), CLI flags and the bring-up's options are built from these
-:class:`ParamSpec` entries; :meth:`ParamSpec.check` is the one validation of a value.
+Node descriptors (``nodes``), CLI flags (``cli``, ``analysis.cli``, ``bag.cli``) and the
+bring-up's options are built from these :class:`ParamSpec` entries; :meth:`ParamSpec.check` is
+the one validation of a value and :meth:`ParamSpec.parse` the one reading of a command-line
+text.  The frame and swimmer choices are those of the physics core (``physics.frames.FRAMES``,
+``physics.swimmer.SWIMMER_KINDS``); the tables that hold them (``MODEL_PARAMS``,
+``OPTIMIZER_PARAMS``) are built on first use, so the physics core may import the bounds below
+without an import cycle.
 """
 from __future__ import annotations
 
+import argparse
 import math
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-# Physical and computational bounds of every input (CLI, nodes, physics API refuse beyond them).
+# ------------------------------------------------------------------------------------ bounds
+# Physical and computational bounds of every input (CLI, nodes and physics API refuse beyond them).
 MAX_JOINT_ANGLE = math.pi
 """rad: a drive whose joint angle exceeds pi folds one link through its neighbour."""
 PERIOD_RANGE = (1e-4, 1e6)
 """s: gait periods accepted (the dynamics depend on k T only; this spans 10 decades)."""
-MAX_WAYPOINTS = 4096
-"""samples per period of any evaluation or published trajectory."""
+MAX_WAYPOINTS = 1024
+"""samples per period of any evaluation or published trajectory (the exact limit cycle is a dense
+Newton solve of this size: 1024 samples take under a second, 2048 four seconds, 4096 over a minute)."""
 MAX_FOURIER_ORDER = 32
 """harmonics of a drive."""
+FREQUENCY_RANGE = (1e-9, 1e12)
+"""rad/s: Bode frequencies (spans every corner frequency k / M22(0) of the stiffness range and
+every drive frequency 2 pi / T of the period range, with decades to spare)."""
+MAX_BODE_POINTS = 10_000
+"""frequencies of one Bode plot."""
+MAX_CCF_POINTS = 401
+"""grid points per axis of a constraint-curvature map (401 x 401 takes a few seconds)."""
+MAX_SWEEP_POINTS = 201
+"""gaits of one frequency sweep (each is an exact limit cycle)."""
+MAX_SCALES = 101
+"""drive scale factors of one scale sweep."""
+MAX_SKIP_CYCLES = 100_000
+"""cycles left out at the start of a recorded swim."""
+TIME_LIMIT_RANGE = (1.0, 3600.0)
+"""s: wall-time budget of one gait evaluation (the exact limit cycle falls back to shooting for
+very stiff or very weak springs and rough drives, which can take minutes)."""
+IMAGE_FORMATS = ('png', 'pdf', 'svg', 'jpg', 'jpeg')
+"""file extensions of the figures the CLI writes (the extension is the format)."""
+
+
+_UNSET = object()
+
+
+def _fmt_default(value) -> str:
+    if isinstance(value, (list, tuple)):
+        return ','.join(_fmt_default(v) for v in value)
+    if isinstance(value, float):
+        return f'{value:g}'
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    return str(value)
+
+
+def number(text: str) -> float:
+    """A command-line number: '0.5', '1e-3' or a fraction '1/3' (ValueError otherwise)."""
+    text = str(text).strip()
+    if '/' in text:
+        a, b = text.split('/', 1)
+        den = float(b)
+        if den == 0:
+            raise ValueError(f'{text!r} divides by zero')
+        return float(a) / den
+    return float(text)
 
 
 @dataclass(frozen=True)
 class ParamSpec:
-    """One node parameter: type, default, description and the allowed values."""
+    """One parameter: type, default, description and the allowed values."""
 
     name: str
     default: Any
@@ -37,6 +88,13 @@ class ParamSpec:
     choices: tuple = ()             # strings: allowed values
     length: int | None = None       # arrays: required length
     read_only: bool = False
+    max_length: int | None = None   # arrays of any length up to this (at least one value)
+    odd: bool = False               # ints: odd values only; arrays: an odd count
+
+    @property
+    def flag(self) -> str:
+        """The command-line flag of this parameter (``--drag-ratio`` for ``drag_ratio``)."""
+        return '--' + self.name.replace('_', '-')
 
     def allowed(self) -> str:
         """Human text of the allowed values, used in descriptors and refusal reasons."""
@@ -51,9 +109,14 @@ class ParamSpec:
             parts.append(f"{'<' if self.hi_open else '<='} {self.hi:g}")
         rng = ' and '.join(parts)
         if self.kind == 'double_array':
-            n = f'{self.length} ' if self.length else ''
+            if self.length:
+                n = f'{self.length} '
+            elif self.max_length:
+                n = f"an {'odd ' if self.odd else ''}count of 1 to {self.max_length} "
+            else:
+                n = ''
             return f'{n}numbers' + (f', each {rng}' if rng else '')
-        what = 'an integer' if self.kind == 'int' else 'a number'
+        what = ('an odd integer' if self.odd else 'an integer') if self.kind == 'int' else 'a number'
         return what + (f' {rng}' if rng else '')
 
     def check(self, value) -> tuple[Any, str | None]:
@@ -74,28 +137,76 @@ class ParamSpec:
                     raise TypeError
                 return value, None
             if self.kind == 'double_array':
+                if isinstance(value, (str, bytes)):
+                    raise TypeError
                 vals = [float(v) for v in value]
-                if self.length is not None and len(vals) != self.length:
-                    return None, f'{name} must be {self.allowed()} (got {len(vals)} values: {vals})'
+                n = len(vals)
+                if ((self.length is not None and n != self.length)
+                        or (self.max_length is not None and not 1 <= n <= self.max_length)
+                        or (self.odd and n % 2 == 0)):
+                    return None, f'{name} must be {self.allowed()} (got {n} values: {vals})'
                 for v in vals:
-                    err = self._range_error(v)
-                    if err:
+                    if self._range_error(v):
                         return None, f'{name} must be {self.allowed()} (got {vals})'
                 return vals, None
             if self.kind == 'int':
                 if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
                     raise TypeError
                 v = int(value)
+                if self.odd and v % 2 == 0:
+                    return None, f'{name} must be {self.allowed()} (got {value!r})'
             else:
                 if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
                     raise TypeError
                 v = float(value)
-            err = self._range_error(v)
-            if err:
+            if self._range_error(v):
                 return None, f'{name} must be {self.allowed()} (got {value!r})'
             return v, None
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             return None, f'{name} must be {self.allowed()} (got {value!r} of type {type(value).__name__})'
+
+    def parse(self, text: str):
+        """The checked value of a command-line text (raises ValueError: 'must be ... (got ...)').
+
+        Numbers may be fractions ('1/3'); arrays are comma-separated, with no empty entry.
+        """
+        raw = str(text)
+        try:
+            if self.kind == 'double':
+                value = number(raw)
+            elif self.kind == 'int':
+                value = int(raw.strip())
+            elif self.kind == 'bool':
+                value = {'true': True, 'false': False}[raw.strip().lower()]
+            elif self.kind == 'double_array':
+                entries = [v.strip() for v in raw.split(',')]
+                try:
+                    if '' in entries:
+                        raise ValueError
+                    value = [number(v) for v in entries]
+                except (ValueError, OverflowError):
+                    raise ValueError(f'must be comma-separated numbers with no empty entry, {self.allowed()} '
+                                     f'(got {raw!r})') from None
+            else:
+                value = raw
+        except ValueError as exc:
+            if self.kind == 'double_array':
+                raise
+            raise ValueError(f'must be {self.allowed()} (got {raw!r})') from exc
+        except (KeyError, OverflowError):
+            raise ValueError(f'must be {self.allowed()} (got {raw!r})') from None
+        checked, reason = self.check(value)
+        if reason is not None:
+            raise ValueError(f'must be {self.allowed()} (got {raw!r})')
+        return checked
+
+    def help(self, default=_UNSET) -> str:
+        """Command-line help: the description, the allowed values and the default (the spec's unless given)."""
+        default = self.default if default is _UNSET else default
+        text = f'{self.description} Allowed: {self.allowed()}'
+        if default is not None and default != '':
+            text += f'; default {_fmt_default(default)}'
+        return (text + '.').replace('%', '%%')
 
     def _range_error(self, v: float) -> bool:
         if not math.isfinite(v):
@@ -107,21 +218,199 @@ class ParamSpec:
         return False
 
 
-# The swimmer model, shared by the optimizer and the simulator (SPEC section 1 defaults).
-MODEL_PARAMS: tuple[ParamSpec, ...] = (
-    ParamSpec('swimmer', 'purcell', 'Swimmer geometry: purcell (three collinear links) or tlink '
-              '(link 3 is a crossbar pinned at its midpoint, perpendicular at rest).', 'string',
-              choices=('purcell', 'tlink')),
-    ParamSpec('stiffness', 0.01, 'Torsional spring stiffness k of the passive joint alpha2 '
-              '(torque per rad, in the units of the drag model; c = 1, total length 1).', 'double',
-              lo=0.0, hi=1e6, lo_open=True),
-    ParamSpec('drag_ratio', 2.0, 'Resistive force theory ratio of lateral to tangential drag per '
-              'unit length (2 for slender bodies).', 'double', lo=0.0, hi=1e3, lo_open=True),
-    ParamSpec('drag_coefficient', 1.0, 'Tangential drag force per unit length and unit speed, c.',
-              'double', lo=0.0, hi=1e6, lo_open=True),
-    ParamSpec('link_lengths', [1 / 3, 1 / 3, 1 / 3], 'Lengths of links 1, 2 (middle) and 3.',
-              'double_array', lo=0.0, hi=1e3, lo_open=True, length=3),
-)
+def add_argument(parser, spec: ParamSpec, *flags: str, **overrides):
+    """Add ``spec`` as a command-line flag (``spec.flag`` unless flags are given) to an argparse parser.
+
+    The type, range, choices, default and help all come from the spec; ``overrides`` (e.g.
+    ``default=``, ``required=``, ``metavar=``, ``help=``) are passed to ``add_argument``.  A bad
+    value is refused by argparse with the spec's reason ("must be ... (got ...)").
+    """
+    default = overrides.pop('default', spec.default)
+    help_text = overrides.pop('help', None) or spec.help(default)
+    kwargs: dict[str, Any] = {'default': default, 'help': help_text, 'dest': spec.name}
+    if spec.kind == 'bool':
+        kwargs['action'] = 'store_true'
+    else:
+        def parse(text, spec=spec):
+            try:
+                return spec.parse(text)
+            except ValueError as exc:
+                raise argparse.ArgumentTypeError(str(exc)) from None
+        parse.__name__ = spec.name
+        kwargs['type'] = parse
+        if spec.choices:
+            kwargs['metavar'] = '{' + ','.join(spec.choices) + '}'
+        elif spec.kind == 'double_array':
+            kwargs['metavar'] = 'X,Y,...' if spec.length is None else ','.join('X' * spec.length)
+        else:
+            kwargs['metavar'] = 'N' if spec.kind == 'int' else 'X'
+    kwargs.update(overrides)
+    return parser.add_argument(*(flags or (spec.flag,)), **kwargs)
+
+
+def find(table, name: str) -> ParamSpec:
+    """The spec called ``name`` in a table (a tuple of specs); KeyError if there is none."""
+    for spec in table:
+        if spec.name == name:
+            return spec
+    raise KeyError(name)
+
+
+# ------------------------------------------------------------------------------- drives
+def drive_peak(coefficients, samples: int = 2048) -> float:
+    """max_t |alpha(t)| of a Fourier drive c0,c1,s1,... (sampled finely, then refined at the peak)."""
+    c = np.asarray(coefficients, float).ravel()
+    order = (c.size - 1) // 2
+    k = np.arange(1, order + 1)
+    n = max(int(samples), 64 * max(order, 1))
+    tau = np.arange(n) / n
+    arg = 2 * np.pi * np.outer(tau, k)
+    a = c[0] + np.cos(arg) @ c[1::2] + np.sin(arg) @ c[2::2]
+    j = int(np.argmax(np.abs(a)))
+    # golden-section refinement of |alpha| on the bracket around the sampled peak
+    lo, hi = (j - 1) / n, (j + 1) / n
+    g = (math.sqrt(5) - 1) / 2
+
+    def amp(t):
+        w = 2 * np.pi * k * t
+        return abs(c[0] + np.cos(w) @ c[1::2] + np.sin(w) @ c[2::2])
+    for _ in range(40):
+        x1, x2 = hi - g * (hi - lo), lo + g * (hi - lo)
+        if amp(x1) > amp(x2):
+            hi = x2
+        else:
+            lo = x1
+    return float(max(abs(a[j]), amp((lo + hi) / 2)))
+
+
+def drive_error(coefficients, name: str = 'alpha1') -> str | None:
+    """Why a drive (c0,c1,s1,...) is refused, or None: its peak |angle| must be <= MAX_JOINT_ANGLE."""
+    c = np.asarray(coefficients, float).ravel()
+    if c.size == 0 or c.size % 2 == 0 or (c.size - 1) // 2 > MAX_FOURIER_ORDER:
+        return (f'{name} must have an odd count c0,c1,s1,... of at most {2 * MAX_FOURIER_ORDER + 1} '
+                f'coefficients (got {c.size})')
+    if not np.all(np.isfinite(c)):
+        return f'{name} coefficients must be finite'
+    peak = drive_peak(c)
+    if peak > MAX_JOINT_ANGLE:
+        return (f'{name} reaches |{name}| = {peak:.4g} rad, beyond the bound {MAX_JOINT_ANGLE:.4g} rad '
+                '(pi: a larger joint angle folds one link through its neighbour)')
+    return None
+
+
+# ------------------------------------------------------------------------------- tables
+_DRIVE_LENGTH = 2 * MAX_FOURIER_ORDER + 1
+
+
+def _drive_spec(name: str, default, description: str) -> ParamSpec:
+    return ParamSpec(name, default, description + f' The peak |{name}(t)| must be <= pi rad (a larger joint '
+                     'angle folds one link through its neighbour).', 'double_array',
+                     max_length=_DRIVE_LENGTH, odd=True)
+
+
+PERIOD = ParamSpec('period', 1.6, 'Gait period T (s).', 'double', lo=PERIOD_RANGE[0], hi=PERIOD_RANGE[1])
+TIME_LIMIT = ParamSpec('time_limit', 30.0, 'Wall-time budget of the gait evaluation (s); beyond it the '
+                       'command fails with exit code 1.', 'double', lo=TIME_LIMIT_RANGE[0], hi=TIME_LIMIT_RANGE[1])
+
+# Inputs of the offline command-line tools (``passive-swimmer SUBCOMMAND``), per subcommand.
+CLI_PARAMS: dict[str, tuple[ParamSpec, ...]] = {
+    'model': (
+        ParamSpec('shape', None, 'Joint angles (alpha1, alpha2) at which to evaluate (rad).', 'double_array',
+                  lo=-MAX_JOINT_ANGLE, hi=MAX_JOINT_ANGLE, length=2),
+    ),
+    'evaluate': (
+        PERIOD,
+        _drive_spec('alpha1', None, 'Drive coefficients c0,c1,s1,c2,s2,... of alpha1(t) (rad).'),
+        _drive_spec('alpha2', None, 'Prescribed second joint c0,c1,s1,... (fully actuated); omit for the '
+                    'passive joint.'),
+        ParamSpec('waypoints', 128, 'Samples per period of the evaluation.', 'int', lo=16, hi=MAX_WAYPOINTS),
+        TIME_LIMIT,
+    ),
+    'bode': (
+        ParamSpec('wmin', 1e-2, 'Lowest drive frequency omega (rad/s).', 'double',
+                  lo=FREQUENCY_RANGE[0], hi=FREQUENCY_RANGE[1]),
+        ParamSpec('wmax', 1e2, 'Highest drive frequency omega (rad/s), above --wmin.', 'double',
+                  lo=FREQUENCY_RANGE[0], hi=FREQUENCY_RANGE[1]),
+        ParamSpec('points', 200, 'Frequencies, log-spaced from --wmin to --wmax.', 'int', lo=2, hi=MAX_BODE_POINTS),
+    ),
+    'ccf': (
+        ParamSpec('component', 'x', 'Component of D(-A) to map.', 'string', choices=('x', 'y', 'theta')),
+        ParamSpec('extent', 2.5, 'Half-width of the shape-space square |alpha1|, |alpha2| <= extent (rad).',
+                  'double', lo=0.0, hi=MAX_JOINT_ANGLE, lo_open=True),
+        ParamSpec('points', 101, 'Grid points per axis.', 'int', lo=3, hi=MAX_CCF_POINTS),
+        _drive_spec('alpha1', None, 'Overlay the gait with this drive c0,c1,s1,... (needs --period).'),
+        _drive_spec('alpha2', None, 'Second joint c0,c1,s1,... of the overlay (fully actuated; needs --alpha1).'),
+        ParamSpec('period', None, 'Period T of the overlaid gait (s; needs --alpha1).', 'double',
+                  lo=PERIOD_RANGE[0], hi=PERIOD_RANGE[1]),
+        TIME_LIMIT,
+    ),
+    'optimize': (
+        ParamSpec('power', 1e-3, 'Fully actuated: execute the optimal gait at this constant power.', 'double',
+                  lo=0.0, hi=1e6, lo_open=True),
+    ),
+    'study': (      # compare and figures
+        ParamSpec('frequencies', 31, 'Gaits per frequency sweep (odd, so the reference gait is one of them).',
+                  'int', lo=3, hi=MAX_SWEEP_POINTS, odd=True),
+        ParamSpec('frequency_span', 1.5, 'Decades either side of the reference frequency.', 'double',
+                  lo=0.0, hi=4.0, lo_open=True),
+        ParamSpec('scales', [0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.2],
+                  'Comma-separated scale factors of the optimal drive.', 'double_array',
+                  lo=0.0, hi=10.0, lo_open=True, max_length=MAX_SCALES),
+        ParamSpec('dpi', 130, 'Resolution of the figures (dots per inch).', 'int', lo=30, hi=600),
+    ),
+    'analyze': (
+        ParamSpec('skip_cycles', 1, 'Complete cycles left out at the start (the blend into a new gait); fewer '
+                  'than the recording holds.', 'int', lo=0, hi=MAX_SKIP_CYCLES),
+    ),
+}
+
+
+def cli_param(command: str, name: str) -> ParamSpec:
+    """The spec of a subcommand's input (``cli_param('bode', 'points')``)."""
+    return find(CLI_PARAMS[command], name)
+
+
+def _build_model_tables() -> dict[str, tuple[ParamSpec, ...]]:
+    from .physics.frames import DEFAULT_FRAME, FRAMES
+    from .physics.swimmer import SWIMMER_KINDS
+    model = (
+        ParamSpec('swimmer', 'purcell', 'Swimmer geometry: purcell (three collinear links) or tlink '
+                  '(link 3 is a crossbar pinned at its midpoint, perpendicular at rest).', 'string',
+                  choices=tuple(SWIMMER_KINDS)),
+        ParamSpec('stiffness', 0.01, 'Torsional spring stiffness k of the passive joint alpha2 '
+                  '(torque per rad, in the units of the drag model; c = 1, total length 1).', 'double',
+                  lo=1e-6, hi=1e6),
+        ParamSpec('drag_ratio', 2.0, 'Resistive force theory ratio of lateral to tangential drag per '
+                  'unit length (2 for slender bodies).', 'double', lo=1e-3, hi=1e3),
+        ParamSpec('drag_coefficient', 1.0, 'Tangential drag force per unit length and unit speed, c.',
+                  'double', lo=1e-6, hi=1e6),
+        ParamSpec('link_lengths', [1 / 3, 1 / 3, 1 / 3], 'Lengths of links 1, 2 (middle) and 3.',
+                  'double_array', lo=1e-3, hi=1e3, length=3),
+    )
+    optimizer = model + (
+        ParamSpec('fourier_order', 4, 'Number of harmonics n of the drive alpha1(t) = a0 + sum_i '
+                  'a_i cos(2 pi i t/T) + b_i sin(2 pi i t/T).', 'int', lo=1, hi=8),
+        ParamSpec('joint_limit', 2.0, 'Bound on |alpha1| and |alpha2| along the whole cycle (rad).',
+                  'double', lo=0.0, hi=MAX_JOINT_ANGLE, lo_open=True),
+        ParamSpec('frame', DEFAULT_FRAME, 'Body frame in which displacement and speed are measured and '
+                  'optimized.', 'string', choices=tuple(FRAMES)),
+        ParamSpec('waypoints', 100, 'Samples per period of the published ~/optimal_gait.', 'int',
+                  lo=16, hi=MAX_WAYPOINTS),
+        ParamSpec('max_iterations', 200, 'Iteration limit of the optimizer.', 'int', lo=1, hi=100000),
+    )
+    return {'MODEL_PARAMS': model, 'OPTIMIZER_PARAMS': optimizer}
+
+
+_LAZY_TABLES = ('MODEL_PARAMS', 'OPTIMIZER_PARAMS')
+
+
+def __getattr__(name: str):
+    """MODEL_PARAMS and OPTIMIZER_PARAMS, built on first use (their choices come from the physics core)."""
+    if name in _LAZY_TABLES:
+        tables = _build_model_tables()
+        globals().update(tables)
+        return tables[name]
+    raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
 
 
 def model_from(values: dict):
@@ -133,21 +422,9 @@ def model_from(values: dict):
 
 
 def model_error(values: dict) -> str | None:
+    """Why a set of MODEL_PARAMS values does not make a swimmer, or None."""
     try:
         model_from(values)
     except ValueError as exc:
         return f'swimmer model refused: {exc}'
     return None
-
-
-OPTIMIZER_PARAMS = MODEL_PARAMS + (
-    ParamSpec('fourier_order', 4, 'Number of harmonics n of the drive alpha1(t) = a0 + sum_i '
-              'a_i cos(2 pi i t/T) + b_i sin(2 pi i t/T).', 'int', lo=1, hi=8),
-    ParamSpec('joint_limit', 2.0, 'Bound on |alpha1| and |alpha2| along the whole cycle (rad).',
-              'double', lo=0.0, hi=math.pi, lo_open=True),
-    ParamSpec('frame', 'com-mean', 'Body frame in which displacement and speed are measured and '
-              'optimized.', 'string', choices=('middle', 'com-mean', 'min-perturbation')),
-    ParamSpec('waypoints', 100, 'Samples per period of the published ~/optimal_gait.', 'int',
-              lo=16, hi=1024),
-    ParamSpec('max_iterations', 200, 'Iteration limit of the optimizer.', 'int', lo=1, hi=100000),
-)

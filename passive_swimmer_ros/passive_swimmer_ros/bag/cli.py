@@ -6,37 +6,20 @@
   cycle-by-cycle speed, power, energy, efficiency vs the optimizer's recorded summary.
 
 ``passive_swimmer_ros.cli`` calls :func:`register`; ``python -m passive_swimmer_ros.bag.cli``
-runs the same commands alone.  Errors: one line on stderr, exit code 2 (bad input) or 1.
+runs the same commands alone.  Errors follow :mod:`passive_swimmer_ros.cli_contract`: one line
+on stderr, exit code 2 for bad input (a path that is not a bag, a bad flag) or 1 for an I/O or
+computation failure.
 """
 from __future__ import annotations
 
 import argparse
-import json
-import math
 import sys
 from datetime import datetime, timezone
 from typing import Any
 
-from .errors import BagError
-
-EXIT_OK, EXIT_FAILURE, EXIT_USAGE = 0, 1, 2
-
-
-def _print_json(data: Any) -> None:
-    print(json.dumps(data, indent=2, default=_json_default, allow_nan=True))
-
-
-def _json_default(value):
-    if hasattr(value, 'tolist'):
-        return value.tolist()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return str(value)
-
-
-def _fail(message: str, code: int = EXIT_USAGE) -> int:
-    print(f'passive-swimmer: error: {message}', file=sys.stderr)
-    return code
+from .. import parameters as P
+from ..cli_contract import EXIT_OK, Failure, Parser, UsageError, add_command, image_path, run
+from ..cli_contract import print_json as _print_json
 
 
 # ---------------------------------------------------------------------------------- bag info
@@ -94,10 +77,7 @@ def format_info(info: dict[str, Any]) -> str:
 
 
 def cmd_info(args: argparse.Namespace) -> int:
-    try:
-        info = bag_info(args.bag)
-    except BagError as exc:
-        return _fail(str(exc))
+    info = bag_info(args.bag)            # BagError: not a readable bag (exit 2)
     if args.json:
         _print_json(info)
     else:
@@ -110,10 +90,8 @@ def cmd_repair(args: argparse.Namespace) -> int:
     from .repair import repair_bag
     try:
         report = repair_bag(args.bag, keep_original=args.keep_original)
-    except BagError as exc:
-        return _fail(str(exc))
     except OSError as exc:
-        return _fail(f'cannot repair {args.bag}: {exc}', EXIT_FAILURE)
+        raise Failure(f'cannot repair {args.bag}: {exc.strerror or exc}') from None
     if args.json:
         _print_json(report.to_dict())
         return EXIT_OK
@@ -137,11 +115,17 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         result = analyze_bag(args.bag, joint_states=args.joint_states, pose=args.pose,
                              summary=args.summary, skip_cycles=args.skip_cycles,
                              keep_series=True)
-        png = plot(result, args.png) if args.png else None
-    except BagError as exc:
-        return _fail(str(exc))
     except OSError as exc:
-        return _fail(f'cannot write {args.png}: {exc.strerror or exc}', EXIT_FAILURE)
+        raise Failure(f'cannot read {args.bag}: {exc.strerror or exc}') from None
+    if result.skipped_cycles < args.skip_cycles:
+        raise UsageError(f'{args.prog}: error: --skip-cycles {args.skip_cycles}: the recording holds '
+                         f'{len(result.cycles) + result.skipped_cycles} complete cycle(s); skip fewer')
+    png = None
+    if args.png:
+        try:
+            png = plot(result, args.png)
+        except OSError as exc:
+            raise Failure(f'cannot write {args.png}: {exc.strerror or exc}') from None
     if args.json:
         data = result.to_dict()
         data['png'] = str(png) if png else None
@@ -158,45 +142,41 @@ def register(subparsers) -> None:
     """Add ``bag info``, ``bag repair`` and ``analyze`` to the passive-swimmer CLI."""
     bag = subparsers.add_parser('bag', help='inspect or repair a recorded rosbag2 (MCAP) bag',
                                 description='Inspect or repair rosbag2 (Jazzy, MCAP) bags.')
-    bag_sub = bag.add_subparsers(dest='bag_command', metavar='{info,repair}')
+    bag_sub = bag.add_subparsers(dest='bag_command', metavar='{info,repair}', parser_class=Parser)
     bag_sub.required = True
-    info = bag_sub.add_parser('info', help='topics, types, counts, duration, size of a bag',
-                              description='Show what a bag (directory or .mcap file) contains.')
+    info = add_command(bag_sub, 'info', cmd_info, help='topics, types, counts, duration, size of a bag',
+                       description='Show what a bag (directory or .mcap file) contains.')
     info.add_argument('bag', metavar='DIR', help='bag directory or .mcap file')
     info.add_argument('--json', action='store_true', help='machine-readable output')
-    info.set_defaults(func=cmd_info)
-    repair = bag_sub.add_parser('repair', help='rebuild a valid bag from a killed recording',
-                                description='Keep every complete chunk of a recording that was '
-                                            'killed, rebuild the MCAP summaries and metadata.yaml.')
+    repair = add_command(bag_sub, 'repair', cmd_repair, help='rebuild a valid bag from a killed recording',
+                         description='Keep every complete chunk of a recording that was '
+                                     'killed, rebuild the MCAP summaries and metadata.yaml.')
     repair.add_argument('bag', metavar='DIR', help='bag directory')
     repair.add_argument('--keep-original', action='store_true',
                         help='keep each damaged file as <file>.orig')
     repair.add_argument('--json', action='store_true', help='machine-readable output')
-    repair.set_defaults(func=cmd_repair)
 
-    analyze = subparsers.add_parser(
-        'analyze', help='cycle-by-cycle speed, power, energy and efficiency of a recorded swim',
+    analyze = add_command(
+        subparsers, 'analyze', cmd_analyze,
+        help='cycle-by-cycle speed, power, energy and efficiency of a recorded swim',
         description='Analyse the joint_states and pose recorded in a bag, cycle by cycle, and '
                     "compare with the optimizer's recorded summary.")
     analyze.add_argument('bag', metavar='DIR', help='bag directory or .mcap file')
-    analyze.add_argument('--png', metavar='FILE', help='write the figure (path, gait, power) here')
+    analyze.add_argument('--png', metavar='FILE', type=image_path,
+                         help='write the figure (path, gait, power) here (format from the extension: '
+                              f'{", ".join(P.IMAGE_FORMATS)})')
     analyze.add_argument('--json', action='store_true', help='machine-readable output')
-    analyze.add_argument('--skip-cycles', type=int, default=1, metavar='N',
-                         help='complete cycles left out at the start (gait blend); default 1')
+    P.add_argument(analyze, P.cli_param('analyze', 'skip_cycles'), metavar='N')
     analyze.add_argument('--joint-states', metavar='TOPIC', help='default: the .../joint_states topic')
     analyze.add_argument('--pose', metavar='TOPIC', help='default: the .../pose topic')
     analyze.add_argument('--summary', metavar='TOPIC', help='default: the .../summary topic, if any')
-    analyze.set_defaults(func=cmd_analyze)
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog='passive-swimmer', description='Bag tools of passive_swimmer_ros.')
-    register(parser.add_subparsers(dest='command', required=True))
-    args = parser.parse_args(argv)
-    try:
-        return int(args.func(args))
-    except KeyboardInterrupt:
-        return _fail('interrupted', 130)
+    """Run the bag subcommands alone (same contract as the package CLI)."""
+    parser = Parser(prog='passive-swimmer', description='Bag tools of passive_swimmer_ros.')
+    register(parser.add_subparsers(dest='command', parser_class=Parser))
+    return run(parser, argv)
 
 
 if __name__ == '__main__':
