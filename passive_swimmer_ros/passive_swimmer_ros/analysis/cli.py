@@ -14,7 +14,7 @@ import sys
 import time
 
 from .. import parameters as P
-from ..cli_contract import Parser, UsageError, add_command, jsonable, print_json, run
+from ..cli_contract import Failure, Parser, UsageError, add_command, jsonable, print_json, run
 from .comparisons import SWIMMER_CHOICES, StudyOptions, public, run_study, swimmer_kinds
 
 STUDY_SWIMMER = P.ParamSpec('swimmer', 'both', 'Swimmers to compare.', 'string', choices=SWIMMER_CHOICES)
@@ -70,7 +70,10 @@ def cmd_figures(args) -> int:
     out = os.path.abspath(args.out)
     if os.path.exists(out) and not os.path.isdir(out):
         raise UsageError(f'{args.prog}: error: --out {args.out!r} exists and is not a directory')
-    os.makedirs(out, exist_ok=True)          # an OSError here is an I/O failure (exit 1)
+    try:
+        os.makedirs(out, exist_ok=True)
+    except OSError as exc:                   # an I/O failure (exit 1), not bad input
+        raise Failure(f'cannot create --out {args.out}: {exc.strerror or exc}') from None
     say = _progress(args)
     _, result = run_study(kinds, opts, progress=say)
     from .figures import write_figures
