@@ -46,7 +46,7 @@ def add_cli_arg(p, command: str, name: str, **overrides):
 
 
 def add_drive_arg(p, command: str, name: str, **overrides):
-    """A drive's Fourier coefficients: strict list, odd count, peak |angle| <= MAX_JOINT_ANGLE (refused at parse time)."""
+    """A drive's Fourier coefficients: strict list, odd count, peak |angle| <= MAX_JOINT_ANGLE (parse time)."""
     spec = P.cli_param(command, name)
     action = P.add_argument(p, spec, **overrides)
     parse = action.type
@@ -160,7 +160,8 @@ def cmd_bode(args):
     if args.json:
         print_json(out)
     else:
-        print(f'{sw.kind}: K_eq = {tf.K_eq:.6g}, C_eq = {tf.C_eq:.6g}, corner frequency {tf.corner_frequency:.6g} rad/s')
+        print(f'{sw.kind}: K_eq = {tf.K_eq:.6g}, C_eq = {tf.C_eq:.6g}, '
+              f'corner frequency {tf.corner_frequency:.6g} rad/s')
         for i in np.linspace(0, args.points - 1, min(args.points, 9)).astype(int):
             print(f'  omega {w[i]:10.4g} rad/s   |H| {mag[i]:8.3f} dB   phase {ph[i]:8.2f} deg')
         if args.png:

@@ -268,8 +268,11 @@ def test_time_limit_expires_with_one_line():
 
 
 def test_slow_evaluation_is_bounded_by_the_time_limit():
-    """A very weak spring, strong drag and short period drive the limit cycle into its slow shooting
-    fallback (tens of seconds when measured): the time limit answers within it, exit 1, one line."""
+    """A slow evaluation is cut at its time limit: exit 1, one line.
+
+    A very weak spring, strong drag and a short period drive the limit cycle into its slow shooting
+    fallback (tens of seconds when measured); a faster physics core may answer in time (exit 0).
+    """
     argv = ['evaluate', '--period', '1e-4', '--alpha1', '0,0,3', '--stiffness', '1e-6', '--drag-coefficient', '1e6',
             '--link-lengths', '1000,1000,1000', '--time-limit', '2']
     rc, out, err, elapsed = run_subprocess(argv)
