@@ -74,6 +74,17 @@ def swimmer_from_args(args):
     return make_swimmer(args.swimmer, args.link_lengths, args.drag_ratio, args.drag_coefficient, args.stiffness)
 
 
+def _check_frame_domain(args, peaks):
+    """The min-perturbation frame exists on |alpha| <= MIN_PERTURBATION_EXTENT only (refused before any work)."""
+    from .physics.frames import MIN_PERTURBATION_EXTENT
+    if args.frame != 'min-perturbation':
+        return
+    for flag, peak in peaks:
+        if peak > MIN_PERTURBATION_EXTENT:
+            raise UsageError(f'{args.prog}: error: {flag} reaches {peak:.4g} rad, but the min-perturbation frame is '
+                             f'built on |alpha| <= {MIN_PERTURBATION_EXTENT:g} rad (choose another --frame)')
+
+
 def _finite(d: dict, keys, what: str):
     for k in keys:
         if k in d and not np.all(np.isfinite(np.asarray(d[k], float))):
@@ -87,6 +98,7 @@ def cmd_model(args):
     shape, reason = P.cli_param('model', 'shape').check(args.shape)
     if reason:
         raise UsageError(f'{args.prog}: error: argument --shape: {reason}')
+    _check_frame_domain(args, [('--shape', max(abs(a) for a in shape))])
     sw = swimmer_from_args(args)
     r = np.array(shape, float)
     frame = make_frame(sw, args.frame)
@@ -116,6 +128,8 @@ def cmd_evaluate(args):
     if args.alpha2 is not None and args.linear:
         raise UsageError(f'{args.prog}: error: --linear applies to the passive swimmer (use --stiffness, '
                          'not --alpha2)')
+    _check_frame_domain(args, [(f'--{n}', P.drive_peak(getattr(args, n))) for n in ('alpha1', 'alpha2')
+                               if getattr(args, n) is not None])
     sw = swimmer_from_args(args)
     ev = _evaluate(sw, args, waypoints=args.waypoints, linear=args.linear)
     d = ev.to_dict()
@@ -176,6 +190,8 @@ def cmd_ccf(args):
                          '(give --alpha1 too)')
     if args.alpha1 is not None and args.period is None:
         raise UsageError(f'{args.prog}: error: the --alpha1 overlay needs its --period')
+    _check_frame_domain(args, [('--extent', args.extent)] + [
+        (f'--{n}', P.drive_peak(getattr(args, n))) for n in ('alpha1', 'alpha2') if getattr(args, n) is not None])
     sw = swimmer_from_args(args)
     g, D = ccf_grid(sw, args.extent, args.points, args.frame)
     comp = {'x': 0, 'y': 1, 'theta': 2}[args.component]

@@ -69,6 +69,8 @@ BAD_INPUT = [
     (['model', '--shape', '0', '0', '--link-lengths', '1/0,1,1'], 'link-lengths'),
     (['model', '--shape', '0', '0', '--swimmer', 'eel'], 'swimmer'),
     (['model', '--shape', '0', '0', '--frame', 'world'], 'frame'),
+    (['model', '--shape', '2.7', '0', '--frame', 'min-perturbation'], 'min-perturbation'),
+    (['model', '--shape', '0', '0', '--link-lengths', '1,2,3,4'], 'link-lengths'),
     # evaluate: periods, drives, sizes
     (['evaluate', '--period', '1e300', '--alpha1', '0,0,1'], 'period'),
     (['evaluate', '--period', '1e-300', '--alpha1', '0,0,1'], 'period'),
@@ -90,6 +92,8 @@ BAD_INPUT = [
     (['evaluate', '--period', '1.6', '--alpha1', '0,0,1', '--waypoints', '2048'], 'waypoints'),
     (['evaluate', '--period', '1.6', '--alpha1', '0,0,1', '--waypoints', '1.5'], 'waypoints'),
     (['evaluate', '--period', '1.6', '--alpha1', '0,0,1', '--time-limit', '0'], 'time-limit'),
+    (['evaluate', '--period', '1.6', '--alpha1', '0,0,1', '--time-limit', '1e9'], 'time-limit'),
+    (['evaluate', '--period', '1.6', '--alpha1', '0,0,2.8', '--frame', 'min-perturbation'], 'min-perturbation'),
     # bode: frequency range and count
     (['bode', '--wmin', '0'], 'wmin'),
     (['bode', '--wmin', '-1'], 'wmin'),
@@ -104,6 +108,7 @@ BAD_INPUT = [
     (['bode', '--png', 'plot'], 'extension'),
     (['bode', '--png', 'plot.gif'], 'extension'),
     (['bode', '--png', '/dev/full'], 'extension'),
+    (['bode', '--png', ''], 'extension'),
     # ccf: grid, extent, overlay consistency
     (['ccf', '--points', '0'], 'points'),
     (['ccf', '--points', '2'], 'points'),
@@ -118,6 +123,7 @@ BAD_INPUT = [
     (['ccf', '--alpha2', '0,1,0'], '--alpha1'),
     (['ccf', '--alpha1', '0,0,5', '--period', '1.6'], 'pi'),
     (['ccf', '--png', 'map.txt'], 'extension'),
+    (['ccf', '--extent', '3', '--frame', 'min-perturbation'], 'min-perturbation'),
     # optimize
     (['optimize', '--objective', 'fastest'], 'objective'),
     (['optimize', '--objective', 'speed', '--fourier-order', '0'], 'fourier-order'),
@@ -128,6 +134,7 @@ BAD_INPUT = [
     (['optimize', '--objective', 'speed', '--power', '1'], 'power'),
     (['optimize', '--objective', 'fully-actuated', '--power', '-1'], 'power'),
     (['optimize', '--objective', 'speed', '--stiffness', '1e300'], 'stiffness'),
+    (['optimize', '--objective', 'speed', '--frame', 'world'], 'frame'),
     # compare / figures
     (['compare', '--frequencies', '4'], 'frequencies'),
     (['compare', '--frequencies', '1'], 'frequencies'),
@@ -135,6 +142,7 @@ BAD_INPUT = [
     (['compare', '--frequency-span', '0'], 'frequency-span'),
     (['compare', '--scales', '0.5,,1'], 'empty entry'),
     (['compare', '--scales', '-1'], 'scales'),
+    (['compare', '--scales', ','.join(['1'] * (P.MAX_SCALES + 1))], 'scales'),
     (['compare', '--swimmer', 'eel'], 'swimmer'),
     (['compare', '--stiffness', '1e300'], 'stiffness'),
     (['compare', '--joint-limit', '9'], 'joint-limit'),
@@ -341,6 +349,11 @@ def test_analyze_skip_cycles_beyond_the_recording_is_refused(tmp_path, capsys):
     rc, out, err, _ = run_inprocess(capsys, ['analyze', str(bag), '--skip-cycles', '1', '--json'])
     assert rc == 0, err
     assert len(json.loads(out)['cycles']) >= 1
+    full = tmp_path / 'full.png'
+    full.symlink_to('/dev/full')
+    rc, out, err, _ = run_inprocess(capsys, ['analyze', str(bag), '--png', str(full)])
+    assert rc == 1
+    _check_err(err, rc, 'cannot write')
 
 
 # ------------------------------------------------------------------------------ success = what was asked
