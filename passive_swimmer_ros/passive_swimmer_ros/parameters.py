@@ -371,6 +371,7 @@ def cli_param(command: str, name: str) -> ParamSpec:
 
 
 def _build_model_tables() -> dict[str, tuple[ParamSpec, ...]]:
+    """The tables whose choices come from the physics core (a new such table joins the returned dict)."""
     from .physics.frames import DEFAULT_FRAME, FRAMES
     from .physics.swimmer import SWIMMER_KINDS
     model = (
@@ -401,15 +402,23 @@ def _build_model_tables() -> dict[str, tuple[ParamSpec, ...]]:
     return {'MODEL_PARAMS': model, 'OPTIMIZER_PARAMS': optimizer}
 
 
-_LAZY_TABLES = ('MODEL_PARAMS', 'OPTIMIZER_PARAMS')
+_TABLES: dict[str, tuple[ParamSpec, ...]] = {}
 
 
 def __getattr__(name: str):
-    """MODEL_PARAMS and OPTIMIZER_PARAMS, built on first use (their choices come from the physics core)."""
-    if name in _LAZY_TABLES:
-        tables = _build_model_tables()
-        globals().update(tables)
-        return tables[name]
+    """The tables of _build_model_tables (MODEL_PARAMS, OPTIMIZER_PARAMS, ...), built on first use.
+
+    Their choices come from the physics core, which itself imports the bounds above: building
+    them lazily keeps ``import passive_swimmer_ros.physics`` and ``import ...parameters`` free of a
+    cycle whichever comes first.
+    """
+    if name.startswith('__'):
+        raise AttributeError(name)
+    if not _TABLES:
+        _TABLES.update(_build_model_tables())
+        globals().update(_TABLES)
+    if name in _TABLES:
+        return _TABLES[name]
     raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
 
 
