@@ -320,10 +320,12 @@ def build_parser():
     o.add_argument('--quiet', action='store_true', help='no progress on stderr')
     o.add_argument('--json', action='store_true', help='machine-readable output')
 
-    from .analysis.cli import register as register_analysis
-    from .bag.cli import register as register_bag
-    register_analysis(sub)
-    register_bag(sub)
+    from .analysis import animation
+    from .analysis import cli as analysis_cli
+    from .bag import cli as bag_cli
+    from .design import cli as design_cli
+    for module in (analysis_cli, bag_cli, animation, design_cli):   # each adds its subcommands
+        module.register(sub)
     return p
 
 

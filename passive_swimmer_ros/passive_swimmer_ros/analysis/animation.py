@@ -159,7 +159,7 @@ def motion_from_bag(path, swimmer=None, fps: float = 20.0, speedup: float = 1.0,
     s of bag time (default: to the end, at most ``max_frames`` frames).  The swimmer model comes
     from the bag's optimizer summary (swimmer, link_lengths) unless given.
     """
-    from ..bag.analysis import JOINT_STATE_TYPE, POSE_TYPE, SUMMARY_TYPE, _pick_topic, load
+    from .recorded import JOINT_STATE_TYPE, POSE_TYPE, SUMMARY_TYPE, _pick_topic, load
     from ..bag.reader import BagReader
     if not (fps > 0 and speedup > 0 and start >= 0 and max_frames >= 2):
         raise ValueError(f'need fps > 0, speedup > 0, start >= 0, max_frames >= 2 (got {fps}, {speedup}, '
