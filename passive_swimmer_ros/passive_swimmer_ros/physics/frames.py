@@ -5,7 +5,12 @@ g_frame = g_middle * beta(r).  Then (ξ = -A r_dot in each frame)
 
     A_frame = Ad_{beta^-1} A_middle - J_beta,   J_beta = [R(-beta_theta) d(beta_x, beta_y)/dr ; d beta_theta/dr]
 
+(for a chain of even N the raw connection is in the base link's frame, Swimmer.base_link)
+
 and the constraint curvature transforms covariantly, D(-A_frame)(r) = Ad_{beta(r)^-1} D(-A_middle)(r).
+
+Every chain has ``com-mean``; ``middle`` needs an odd number of links (the raw connection's base
+link is then the middle link); ``min-perturbation`` needs a 2-D shape space (three links).
 
 * ``middle``: beta = 0.
 * ``com-mean``: length-weighted centroid of the link centres and length-weighted mean link
@@ -69,9 +74,9 @@ class BodyFrame:
         self.swimmer = swimmer
 
     def offset(self, r):
-        """beta(r) (..., 3) and d beta / dr (..., 3, 2)."""
+        """beta(r) (..., 3) and d beta / dr (..., 3, N-1)."""
         r = np.asarray(r, float)
-        return np.zeros(r.shape[:-1] + (3,)), np.zeros(r.shape[:-1] + (3, 2))
+        return np.zeros(r.shape[:-1] + (3,)), np.zeros(r.shape[:-1] + (3, r.shape[-1]))
 
     def connection(self, r, A_middle=None):
         r = np.asarray(r, float)
@@ -85,11 +90,10 @@ class ComMeanFrame(BodyFrame):
     name = 'com-mean'
 
     def offset(self, r):
-        from .swimmer import _link_kinematics
         sw = self.swimmer
         r = np.asarray(r, float)
-        q, dq, _ = _link_kinematics(sw.kind, sw.link_lengths, r)
-        q0, _, _ = _link_kinematics(sw.kind, sw.link_lengths, np.zeros(2))
+        q, dq, _ = sw.link_kinematics(r, order=1)
+        q0, _, _ = sw.link_kinematics(np.zeros(sw.joint_count), order=0)
         w = np.asarray(sw.link_lengths) / sw.total_length
         beta = np.einsum('l,...lc->...c', w, q)
         beta[..., 2] -= w @ q0[:, 2]
@@ -196,5 +200,21 @@ def check_frame(name: str) -> str:
     return key
 
 
+def frame_error(swimmer, name: str) -> str | None:
+    """Why the named frame does not exist for this swimmer (SPEC 5), or None."""
+    key = check_frame(name)
+    n = swimmer.link_count
+    if key == 'middle' and n % 2 == 0:
+        return (f'frame middle needs an odd number of links (this swimmer has {n}); use com-mean')
+    if key == 'min-perturbation' and swimmer.joint_count != 2:
+        return (f'frame min-perturbation is defined for 2-D shape spaces only (this swimmer has '
+                f'{swimmer.joint_count} joints); use com-mean')
+    return None
+
+
 def make_frame(swimmer, name: str = DEFAULT_FRAME) -> BodyFrame:
+    """The named body frame of a swimmer; ValueError if it does not exist for it (SPEC 5)."""
+    err = frame_error(swimmer, name)
+    if err:
+        raise ValueError(err)
     return _FRAME_CLASSES[check_frame(name)](swimmer)
