@@ -80,6 +80,18 @@ def evaluate_at(coefficients, tau):
     return a, da
 
 
+def evaluate_at_many(coefficients, tau):
+    """Several series at once: coefficients (A, m) -> alpha, d alpha / d tau of shape tau.shape + (A,)."""
+    c = np.atleast_2d(np.asarray(coefficients, dtype=float))
+    tau = np.asarray(tau, dtype=float)
+    k = np.arange(1, order_of(c[0]) + 1)
+    arg = 2 * np.pi * tau[..., None] * k
+    cs, sn = np.cos(arg), np.sin(arg)
+    a = c[:, 0] + cs @ c[:, 1::2].T + sn @ c[:, 2::2].T
+    da = (-2 * np.pi * k * sn) @ c[:, 1::2].T + (2 * np.pi * k * cs) @ c[:, 2::2].T
+    return a, da
+
+
 def fit(samples, order: int) -> np.ndarray:
     """Fourier coefficients (c0,c1,s1,...) of equally spaced periodic samples (last axis)."""
     x = np.asarray(samples, dtype=float)

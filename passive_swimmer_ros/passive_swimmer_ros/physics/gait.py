@@ -1,9 +1,14 @@
-"""Evaluation of one gait: every figure of SPEC section 1, computed exactly.
+"""Evaluation of one gait of any swimmer: every figure of SPEC sections 1 and 5, computed exactly.
 
-A gait is the drive alpha1(t) (Fourier coefficients) with period T and either a prescribed
-alpha2(t) (fully actuated) or the passive response: the exact nonlinear limit cycle (default)
-or the linear transfer-function prediction.  All integrals are over one period on n equally
-spaced phases (spectral accuracy for these smooth periodic integrands).
+A gait is a Fourier series per driven joint (c0, c1, s1, ...) with a common period T and either
+prescribed series for the other joints (fully actuated) or their passive response: the exact
+nonlinear limit cycle (default) or the linear transfer-matrix prediction.  All integrals are over
+one period on n equally spaced phases (spectral accuracy for these smooth periodic integrands).
+
+Names of the reported speeds (issue 10): ``forward_speed`` = g_x / T, signed, along the x axis of
+the reporting frame at drive phase 0 (the paper's objective); ``net_speed`` = |(g_x, g_y)| / T, the
+net translation per cycle whatever its direction; ``speed`` is an alias of ``net_speed`` kept for
+existing callers.  Every result names its ``frame``.
 """
 from __future__ import annotations
 
@@ -12,8 +17,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import fourier
+from .drives import check_period, check_waypoints, coefficients_by_joint, drive_matrix
 from .frames import DEFAULT_FRAME, make_frame
-from .passive import TransferFunction, limit_cycle_from_coefficients
+from .passive import TransferMatrix, assemble, passive_cycle_from_drives
 from .reconstruction import conjugate, net_displacement
 
 DEFAULT_WAYPOINTS = 128
@@ -43,10 +49,42 @@ class GaitEvaluation:
     power: np.ndarray = field(repr=False)
     limit_cycle_iterations: int = 0
     alpha2_truncation_rms: float = 0.0
+    coefficients: np.ndarray | None = field(default=None, repr=False)   # (N-1, m): every joint's series
+    driven: tuple = (0,)              # 0-based joints driven (prescribed) in this gait
+
+    @property
+    def joint_names(self) -> tuple:
+        return self.swimmer.joint_names
+
+    @property
+    def passive_joints(self) -> tuple:
+        return tuple(j for j in range(self.swimmer.joint_count) if j not in self.driven)
+
+    @property
+    def drive_coefficients(self) -> dict:
+        """{"j": [c0, c1, s1, ...]} of the driven (prescribed) joints, 1-based keys."""
+        return coefficients_by_joint(self.driven, self.coefficients[list(self.driven)])
+
+    @property
+    def passive_coefficients(self) -> dict:
+        """{"j": [...]} Fourier fit (drive order) of each passive joint's response."""
+        p = self.passive_joints
+        return coefficients_by_joint(p, self.coefficients[list(p)])
+
+    @property
+    def net_speed(self) -> float:
+        """|(g_x, g_y)| / T: net translation per cycle over the period."""
+        return float(np.hypot(*self.displacement[:2]) / self.period)
 
     @property
     def speed(self) -> float:
-        return float(np.hypot(*self.displacement[:2]) / self.period)
+        """Alias of net_speed (|g_xy| / T), kept for existing callers."""
+        return self.net_speed
+
+    @property
+    def forward_speed(self) -> float:
+        """g_x / T, signed: along the reporting frame's x axis at drive phase 0 (the paper's objective)."""
+        return float(self.displacement[0] / self.period)
 
     @property
     def average_power(self) -> float:
@@ -79,9 +117,15 @@ class GaitEvaluation:
         return c_x * self.lighthill_efficiency
 
     def to_dict(self) -> dict:
+        sw = self.swimmer
         d = {
-            'swimmer': self.swimmer.kind,
+            'swimmer': sw.name,
+            'kind': sw.kind,
+            'joint_names': list(sw.joint_names),
+            'driven_joints': [j + 1 for j in self.driven],
+            'passive_joints': [j + 1 for j in self.passive_joints],
             'stiffness': self.swimmer.stiffness,
+            'stiffnesses': {str(j + 1): sw.joints[j] for j in sw.passive_joints},
             'drag_ratio': self.swimmer.drag_ratio,
             'link_lengths': list(self.swimmer.link_lengths),
             'passive': self.passive,
@@ -90,11 +134,15 @@ class GaitEvaluation:
             'frequency': 1.0 / self.period,
             'frame': self.frame,
             'alpha1_coefficients': self.alpha1_coefficients.tolist(),
-            'alpha2_coefficients': self.alpha2_coefficients.tolist(),
+            'alpha2_coefficients': None if self.alpha2_coefficients is None else self.alpha2_coefficients.tolist(),
+            'drive_coefficients': self.drive_coefficients,
+            'passive_coefficients': self.passive_coefficients,
             'displacement': self.displacement.tolist(),
             'displacement_middle': self.displacement_middle.tolist(),
             'direction': self.direction,
             'forward_displacement': self.forward_displacement,
+            'forward_speed': self.forward_speed,
+            'net_speed': self.net_speed,
             'speed': self.speed,
             'energy': self.energy,
             'energy_driven_joint': self.energy_driven_joint,
@@ -113,14 +161,13 @@ class GaitEvaluation:
         return d
 
 
-def evaluate_samples(swimmer, period, a1, a1p, a2, a2p, frame=DEFAULT_FRAME):
-    """Figures of a gait given as samples (phase derivatives) on n equally spaced phases.
+def evaluate_shape_samples(swimmer, period, r, rp, frame=DEFAULT_FRAME, driven=None):
+    """Figures of a gait given as full shape samples r, r' (phase derivatives) (..., n, N-1).
 
-    Returns a dict of arrays; used by evaluate_gait and by the optimizer (batched: leading axes).
+    Returns a dict of arrays (batched over leading axes).  ``driven``: 0-based joints whose work is
+    ``energy_driven`` (default: the swimmer's driven joints).
     """
     T = np.asarray(period, float)
-    r = np.stack([a1, a2], axis=-1)
-    rp = np.stack([a1p, a2p], axis=-1)
     geo = swimmer.local(r)
     xi = -np.einsum('...ij,...j->...i', geo.A, rp)
     g_mid = net_displacement(xi)
@@ -130,53 +177,109 @@ def evaluate_samples(swimmer, period, a1, a1p, a2, a2p, frame=DEFAULT_FRAME):
     tau_p = np.einsum('...ij,...j->...i', geo.M, rp)      # M r' (torque x T)
     p_tau = np.einsum('...i,...i->...', rp, tau_p)        # r'^T M r' (power x T^2)
     energy = p_tau.mean(axis=-1) / T
-    energy_1 = (a1p * tau_p[..., 0]).mean(axis=-1) / T
+    a = list(swimmer.driven_joints if driven is None else driven)
+    energy_a = (rp[..., a] * tau_p[..., a]).sum(axis=-1).mean(axis=-1) / T
     path = np.sqrt(np.maximum(p_tau, 0)).mean(axis=-1)
-    return dict(r=r, rp=rp, g=g, g_mid=g_mid, energy=energy, energy_driven=energy_1, path=path,
+    return dict(r=r, rp=rp, g=g, g_mid=g_mid, energy=energy, energy_driven=energy_a, path=path,
                 torque=tau_p / T[..., None, None], power=p_tau / T[..., None] ** 2)
+
+
+def evaluate_samples(swimmer, period, a1, a1p, a2, a2p, frame=DEFAULT_FRAME):
+    """Three-link view of evaluate_shape_samples (alpha1, alpha2 samples; the driven joint is alpha1)."""
+    return evaluate_shape_samples(swimmer, period, np.stack([a1, a2], axis=-1), np.stack([a1p, a2p], axis=-1),
+                                  frame, driven=(0,))
+
+
+def evaluate_chain(swimmer, drives, period, prescribed=None, frame=DEFAULT_FRAME, waypoints=DEFAULT_WAYPOINTS,
+                   linear=False, check_period_range=True) -> GaitEvaluation:
+    """Evaluate a gait of any swimmer.
+
+    drives: the driven joints' Fourier series, {joint (1-based): [c0, c1, s1, ...]} or a sequence in
+    driven-joint order.  prescribed: None (passive joints respond: exact limit cycle, or the linear
+    transfer-matrix prediction if ``linear``) or {joint: series} for every passive joint (the gait is
+    then fully actuated, every joint following its series).  Bounds of parameters.py are enforced
+    (MAX_JOINT_ANGLE on prescribed series, PERIOD_RANGE, MAX_WAYPOINTS) with ValueErrors naming them.
+    """
+    T = check_period(period) if check_period_range else float(period)
+    if not np.isfinite(T) or T <= 0:
+        raise ValueError(f'period must be > 0 (got {period!r})')
+    n = check_waypoints(waypoints)
+    ca = drive_matrix(swimmer, drives)
+    a, p = list(swimmer.driven_joints), list(swimmer.passive_joints)
+    order = fourier.order_of(ca[0])
+    iterations, trunc = 0, 0.0
+    if prescribed is not None or not p:
+        full = swimmer.fully_actuated()
+        allc = dict(zip([j + 1 for j in a], ca))
+        if prescribed is None or isinstance(prescribed, dict):
+            allc.update(prescribed or {})
+        else:
+            allc.update(zip([j + 1 for j in p], np.atleast_2d(prescribed)))
+        cp = drive_matrix(full, allc)            # (N-1, m), pads to a common order
+        order = fourier.order_of(cp[0])
+        n = check_waypoints(max(n, 4 * order + 8))
+        phi, dphi = fourier.basis(order, n)
+        r, rp = phi @ cp.T, dphi @ cp.T
+        coeffs, driven, passive, model = cp, tuple(range(swimmer.joint_count)), False, 'prescribed'
+    else:
+        n = check_waypoints(max(n, 4 * order + 8))
+        phi, dphi = fourier.basis(order, n)
+        da, dap = phi @ ca.T, dphi @ ca.T
+        if linear:
+            cpas = TransferMatrix.of(swimmer).steady_state(ca, T)
+            rpas, rpas_p = phi @ cpas.T, dphi @ cpas.T
+            model = 'linear'
+        else:
+            pc = passive_cycle_from_drives(swimmer, ca, T, n)
+            rpas, rpas_p = pc.passive, pc.passive_prime
+            fo = max(order, 1)
+            cpas = fourier.fit(rpas.T, fo)
+            trunc = float(np.sqrt(np.mean((fourier.basis(fo, n)[0] @ cpas.T - rpas) ** 2)))
+            iterations = pc.iterations
+            model = 'exact'
+        r, rp = assemble(swimmer, da, rpas), assemble(swimmer, dap, rpas_p)
+        coeffs = np.zeros((swimmer.joint_count, max(ca.shape[-1], cpas.shape[-1])))
+        coeffs[a, :ca.shape[-1]] = ca
+        coeffs[p, :cpas.shape[-1]] = cpas
+        driven, passive = tuple(a), True
+    fr = make_frame(swimmer, frame)
+    out = evaluate_shape_samples(swimmer, T, r, rp, fr, driven=driven)
+    torque = out['torque']
+    if passive:
+        torque = torque.copy()
+        torque[:, p] = -swimmer.stiffness_vector * r[:, p]   # the springs' torques (= (M r_dot)_p)
+    return GaitEvaluation(
+        swimmer=swimmer, period=T, frame=fr.name, alpha1_coefficients=coeffs[0],
+        alpha2_coefficients=coeffs[1] if swimmer.joint_count > 1 else None,
+        passive=passive, alpha2_model=model, displacement=out['g'], displacement_middle=out['g_mid'],
+        energy=float(out['energy']), energy_driven_joint=float(out['energy_driven']),
+        path_length=float(out['path']), max_abs_alpha=np.abs(r).max(axis=0),
+        max_abs_torque=np.abs(torque).max(axis=0),
+        tau=fourier.phases(n), r=r, r_dot=rp / T, torque=torque, power=out['power'],
+        limit_cycle_iterations=iterations, alpha2_truncation_rms=trunc, coefficients=coeffs, driven=driven)
 
 
 def evaluate_gait(swimmer, alpha1_coefficients, period, alpha2_coefficients=None, frame=DEFAULT_FRAME,
                   waypoints=DEFAULT_WAYPOINTS, linear=False) -> GaitEvaluation:
-    """Evaluate a gait.  alpha2_coefficients=None means passive (exact limit cycle unless linear)."""
+    """Evaluate a gait.  Three links: alpha1's series drives joint 1, alpha2_coefficients=None means
+    alpha2 is passive (exact limit cycle unless linear), else prescribed (fully actuated).
+
+    Any swimmer: ``alpha1_coefficients`` may be the drives {joint: series} of evaluate_chain and
+    ``alpha2_coefficients`` the prescribed series {joint: series} of its passive joints.
+    """
     T = float(period)
     if not np.isfinite(T) or T <= 0:
         raise ValueError(f'period must be > 0 (got {period!r})')
-    n = int(waypoints)
-    if n < 16:
-        raise ValueError(f'waypoints must be >= 16 (got {waypoints})')
-    c1 = fourier.validate_coefficients(alpha1_coefficients, 'alpha1')
-    n = max(n, 4 * fourier.order_of(c1) + 8)
-    a1, a1p = fourier.sample(c1, n)
-    iterations, trunc = 0, 0.0
-    if alpha2_coefficients is not None:
-        c2 = fourier.validate_coefficients(alpha2_coefficients, 'alpha2')
-        a2, a2p = fourier.sample(c2, n)
-        passive, model = False, 'prescribed'
-    elif linear:
-        c2 = TransferFunction.of(swimmer).steady_state(c1, T)
-        a2, a2p = fourier.sample(c2, n)
-        passive, model = True, 'linear'
-    else:
-        lc = limit_cycle_from_coefficients(swimmer, c1, T, n)
-        a2, a2p = lc.alpha2, lc.alpha2_prime
-        order = max(fourier.order_of(c1), 1)
-        c2 = fourier.fit(a2, order)
-        trunc = float(np.sqrt(np.mean((fourier.sample(c2, n)[0] - a2) ** 2)))
-        iterations = lc.iterations
-        passive, model = True, 'exact'
-    fr = make_frame(swimmer, frame)
-    out = evaluate_samples(swimmer, T, a1, a1p, a2, a2p, fr)
-    torque = out['torque']
-    if passive:
-        torque = torque.copy()
-        torque[:, 1] = -swimmer.stiffness * a2   # the spring's torque on the joint (= (M r_dot)_2)
-    return GaitEvaluation(
-        swimmer=swimmer, period=T, frame=fr.name, alpha1_coefficients=c1, alpha2_coefficients=c2,
-        passive=passive, alpha2_model=model, displacement=out['g'], displacement_middle=out['g_mid'],
-        energy=float(out['energy']), energy_driven_joint=float(out['energy_driven']),
-        path_length=float(out['path']),
-        max_abs_alpha=np.array([np.abs(a1).max(), np.abs(a2).max()]),
-        max_abs_torque=np.abs(torque).max(axis=0),
-        tau=fourier.phases(n), r=out['r'], r_dot=out['rp'] / T, torque=torque, power=out['power'],
-        limit_cycle_iterations=iterations, alpha2_truncation_rms=trunc)
+    drives = alpha1_coefficients
+    if not isinstance(drives, dict):
+        drives = {1: fourier.validate_coefficients(drives, 'alpha1')}
+    prescribed = alpha2_coefficients
+    if prescribed is not None and not isinstance(prescribed, dict):
+        prescribed = {2: fourier.validate_coefficients(prescribed, 'alpha2')}
+    if prescribed is not None:
+        drives = dict(drives)
+        for j in [k for k in drives if int(k) - 1 in swimmer.passive_joints]:
+            prescribed = {**prescribed, j: drives.pop(j)}
+        for j in [k for k in prescribed if int(k) - 1 in swimmer.driven_joints]:
+            drives[j] = prescribed.pop(j)
+    return evaluate_chain(swimmer, drives, T, prescribed, frame, waypoints, linear, check_period_range=False)

@@ -1,6 +1,16 @@
-"""The passive elastic joint.
+"""The passive elastic joints.
 
-Exact dynamics (SPEC 1): tau2 = -k alpha2 = M21 alpha1_dot + M22 alpha2_dot, i.e.
+General chain (SPEC 5): with r = (r_a driven, r_p passive), K = diag(k_j), in phase tau = t / T
+
+    M_pp(r) r_p' + (K T) r_p + M_pa(r) r_a' = 0
+
+solved for its periodic response directly (``passive_cycle``: harmonic balance on n phases, the
+block Jacobian of all passive joints at all phases, Newton from the linear prediction; shooting on
+the DOP853 period map as fallback).  Linearised at r = 0: the transfer matrix
+H(s) = -(K + s M_pp(0))^-1 s M_pa(0) from the driven to the passive joints (``TransferMatrix``).
+The three-link API below (one driven alpha1, one passive alpha2) is this machinery with A = P = 1.
+
+Exact dynamics of the three-link swimmer (SPEC 1): tau2 = -k alpha2 = M21 alpha1_dot + M22 alpha2_dot, i.e.
 alpha2_dot = -(k alpha2 + M21(r) alpha1_dot) / M22(r).  In phase tau = t/T:
 
     M22(r) alpha2' + kappa alpha2 + M21(r) alpha1' = 0,     kappa = k T
@@ -37,8 +47,12 @@ class TransferFunction:
 
     @classmethod
     def of(cls, swimmer) -> 'TransferFunction':
-        M0 = swimmer.metric(np.zeros(2))
-        return cls(K_eq=-swimmer.stiffness / M0[1, 0], C_eq=-M0[1, 1] / M0[1, 0])
+        """One driven and one passive joint (the 1 x 1 case of TransferMatrix)."""
+        if len(swimmer.driven_joints) != 1 or len(swimmer.passive_joints) != 1:
+            raise ValueError('TransferFunction needs one driven and one passive joint: use TransferMatrix')
+        (a,), (p,) = swimmer.driven_joints, swimmer.passive_joints
+        M0 = swimmer.metric(np.zeros(swimmer.joint_count))
+        return cls(K_eq=-swimmer.stiffness_vector[0] / M0[p, a], C_eq=-M0[p, p] / M0[p, a])
 
     @property
     def corner_frequency(self) -> float:
@@ -68,23 +82,275 @@ class TransferFunction:
         return fourier.from_complex(0.0, H * fourier.to_complex(c))
 
 
+@dataclass(frozen=True)
+class TransferMatrix:
+    """Linear response of the passive joints to the driven ones at r = 0 (SPEC 5):
+    H(s) = -(K + s M_pp(0))^-1 s M_pa(0), shape (P, A)."""
+
+    K: np.ndarray          # (P,) passive stiffnesses
+    M_pp: np.ndarray       # (P, P)
+    M_pa: np.ndarray       # (P, A)
+    driven: tuple          # 0-based joint indices
+    passive: tuple
+
+    @classmethod
+    def of(cls, swimmer) -> 'TransferMatrix':
+        a, p = list(swimmer.driven_joints), list(swimmer.passive_joints)
+        M0 = swimmer.metric(np.zeros(swimmer.joint_count))
+        return cls(K=swimmer.stiffness_vector, M_pp=M0[np.ix_(p, p)], M_pa=M0[np.ix_(p, a)],
+                   driven=tuple(a), passive=tuple(p))
+
+    def __call__(self, s):
+        """H at complex frequencies s (any shape): (..., P, A)."""
+        s = np.asarray(s, dtype=complex)[..., None, None]
+        return -np.linalg.solve(np.diag(self.K) + s * self.M_pp, s * self.M_pa)
+
+    @property
+    def corner_frequencies(self) -> np.ndarray:
+        """Relaxation rates of the passive joints (rad/s): eigenvalues of M_pp(0)^-1 K, ascending."""
+        if not len(self.K):
+            return np.zeros(0)
+        return np.sort(np.linalg.eigvals(np.linalg.solve(self.M_pp, np.diag(self.K))).real)
+
+    def bode(self, omega) -> dict:
+        """Bode data per (driven, passive) pair: {'alpha_a->alpha_p': (magnitude dB, phase deg, H)}."""
+        H = self(1j * np.asarray(omega, float))
+        out = {}
+        for i, p in enumerate(self.passive):
+            for k, a in enumerate(self.driven):
+                h = H[..., i, k]
+                with np.errstate(divide='ignore'):
+                    out[f'alpha{a + 1}->alpha{p + 1}'] = (20 * np.log10(np.abs(h)), np.degrees(np.angle(h)), h)
+        return out
+
+    def steady_state(self, drive_coefficients, period) -> np.ndarray:
+        """Linear steady-state passive Fourier coefficients (P, m) for drives (A, m) (c0, c1, s1, ...)."""
+        c = np.atleast_2d(np.asarray(drive_coefficients, float))
+        order = fourier.order_of(c[0])
+        k = np.arange(1, order + 1)
+        H = self(2j * np.pi * k / float(period))                  # (order, P, A)
+        z = np.einsum('kpa,ak->pk', H, fourier.to_complex(c))
+        return fourier.from_complex(np.zeros(len(self.passive)), z)
+
+
+def linear_passive_samples(swimmer, drive, kappa):
+    """Linear steady-state passive angles (..., n, P) for sampled drives (..., n, A), kappa = K T (..., P)."""
+    tm = TransferMatrix.of(swimmer)
+    n = drive.shape[-2]
+    X = np.fft.rfft(drive, axis=-2)                                # (..., nk, A)
+    s = 2j * np.pi * np.fft.rfftfreq(n, 1.0 / n)                   # per unit phase
+    kappa = np.asarray(kappa, float)
+    lhs = kappa[..., None, :, None] * np.eye(len(tm.K)) + s[:, None, None] * tm.M_pp   # (..., nk, P, P)
+    H = -np.linalg.solve(lhs, s[:, None, None] * tm.M_pa)         # (..., nk, P, A)
+    return np.fft.irfft(np.einsum('...kpa,...ka->...kp', H, X), n=n, axis=-2)
+
+
+@dataclass
+class PassiveCycle:
+    """Exact periodic response of the passive joints on n phases tau_j = j / n (any chain)."""
+
+    swimmer: object
+    drive: np.ndarray            # (..., n, A)
+    drive_prime: np.ndarray
+    passive: np.ndarray          # (..., n, P)
+    passive_prime: np.ndarray
+    kappa: np.ndarray            # (..., P)  K T
+    iterations: int
+    residual: float
+    jacobian: np.ndarray | None = None   # dR/d r_p at the solution (..., n P, n P), index j P + p
+    geometry: object | None = None       # LocalGeometry with derivatives at the solution
+
+    @property
+    def r(self) -> np.ndarray:
+        return assemble(self.swimmer, self.drive, self.passive)
+
+    @property
+    def r_prime(self) -> np.ndarray:
+        return assemble(self.swimmer, self.drive_prime, self.passive_prime)
+
+
+def assemble(swimmer, drive, passive):
+    """Full shapes (..., n, N-1) from driven (..., n, A) and passive (..., n, P) joint samples."""
+    drive = np.asarray(drive, float)
+    out = np.empty(drive.shape[:-1] + (swimmer.joint_count,))
+    out[..., list(swimmer.driven_joints)] = drive
+    out[..., list(swimmer.passive_joints)] = passive
+    return out
+
+
+def _block_balance(swimmer, drive, drive_prime, rp, kappa, D):
+    """Harmonic-balance state at r_p: geometry (with derivatives), r_p', residual
+    R = M_pp r_p' + kappa r_p + M_pa r_a' (..., n, P) and its block Jacobian (..., n P, n P)."""
+    a, p = list(swimmer.driven_joints), list(swimmer.passive_joints)
+    P = len(p)
+    rpp = np.einsum('jl,...lp->...jp', D, rp)
+    r = assemble(swimmer, drive, rp)
+    rprime = assemble(swimmer, drive_prime, rpp)
+    geo = swimmer.local(r, derivatives=True)
+    Mp = geo.M[..., p, :]                                            # (..., n, P, N-1)
+    R = np.einsum('...jps,...js->...jp', Mp, rprime) + kappa[..., None, :] * rp
+    # C[j, p, q] = sum_s dM_{p s}/dr_q r'_s + kappa_p delta_pq
+    dMq = geo.dM[..., p, :, :][..., :, p, :]                         # (..., n, q, p, s)
+    C = np.einsum('...jqps,...js->...jpq', dMq, rprime) + kappa[..., None, :, None] * np.eye(P)
+    n = D.shape[0]
+    Mpp = Mp[..., p]                                                 # (..., n, P, P)
+    Jac = Mpp[..., :, :, None, :] * D[:, None, :, None]              # (..., j, p, l, q)
+    idx = np.arange(n)
+    Jac[..., idx, :, idx, :] += np.moveaxis(C, -3, 0)                # fancy indices first: (n, ..., P, P)
+    return geo, rpp, R, Jac.reshape(Jac.shape[:-4] + (n * P, n * P))
+
+
+def passive_cycle(swimmer, drive, drive_prime, kappa, guess=None, tol=1e-12, max_iterations=40,
+                  keep_jacobian=False) -> PassiveCycle:
+    """Exact periodic passive response of any chain by harmonic-balance Newton iteration.
+
+    drive, drive_prime: (..., n, A) driven joint angles and their phase derivatives at tau_j = j / n;
+    kappa: K T (..., P) (broadcasts).  Raises LimitCycleError if Newton's method fails.
+    """
+    drive = np.asarray(drive, float)
+    drive_prime = np.asarray(drive_prime, float)
+    n = drive.shape[-2]
+    P = len(swimmer.passive_joints)
+    kappa = np.broadcast_to(np.asarray(kappa, float), drive.shape[:-2] + (P,))
+    D = fourier.diff_matrix(n)
+    rp = linear_passive_samples(swimmer, drive, kappa) if guess is None else np.array(guess, float)
+    a, p = list(swimmer.driven_joints), list(swimmer.passive_joints)
+    res = np.inf
+    for it in range(1, max_iterations + 1):
+        geo, rpp, R, Jac = _block_balance(swimmer, drive, drive_prime, rp, kappa, D)
+        res = float(np.max(np.abs(R))) if R.size else 0.0
+        Mpa = geo.M[..., p, :][..., a]
+        scale = float(np.max(np.abs(np.einsum('...jpa,...ja->...jp', Mpa, drive_prime)))) if R.size else 0.0
+        if it > 1 and res <= 1e-13 * max(scale, 1e-300):
+            break      # residual at round-off: converged even if an ill-conditioned step is not tiny
+        step = np.linalg.solve(Jac, -R.reshape(R.shape[:-2] + (-1, 1)))[..., 0].reshape(R.shape)
+        rp = rp + step
+        if not np.all(np.isfinite(rp)):
+            raise LimitCycleError('passive joint limit cycle: Newton iteration diverged')
+        if np.max(np.abs(step)) < tol * max(1.0, float(np.max(np.abs(rp)))):
+            geo, rpp, R, Jac = _block_balance(swimmer, drive, drive_prime, rp, kappa, D)   # at the final r_p
+            break
+    else:
+        raise LimitCycleError(f'passive joint limit cycle: no convergence in {max_iterations} Newton '
+                              f'iterations (residual {res:.2e})')
+    return PassiveCycle(swimmer=swimmer, drive=drive, drive_prime=drive_prime, passive=rp, passive_prime=rpp,
+                        kappa=kappa, iterations=it, residual=float(np.max(np.abs(R))) if R.size else 0.0,
+                        jacobian=Jac if keep_jacobian else None, geometry=geo)
+
+
+def passive_cycle_from_drives(swimmer, drive_coefficients, period, waypoints=128) -> PassiveCycle:
+    """Exact limit cycle of Fourier drives (A, m): harmonic balance, with a shooting fallback.
+
+    If Newton's method from the linear prediction fails (very large or very fast drives), the
+    periodic orbit is found by shooting on the error-controlled DOP853 period map and harmonic
+    balance is restarted from it; if that still fails the shooting orbit itself is returned.
+    """
+    c = np.atleast_2d(np.asarray(drive_coefficients, float))
+    phi, dphi = fourier.basis(fourier.order_of(c[0]), int(waypoints))
+    drive, drive_p = phi @ c.T, dphi @ c.T                          # (n, A)
+    kappa = swimmer.stiffness_vector * float(period)
+    try:
+        return passive_cycle(swimmer, drive, drive_p, kappa)
+    except LimitCycleError:
+        pass
+    rp = chain_shooting_orbit(swimmer, c, float(period), waypoints)
+    try:
+        return passive_cycle(swimmer, drive, drive_p, kappa, guess=rp)
+    except LimitCycleError:
+        D = fourier.diff_matrix(int(waypoints))
+        geo, _, R, _ = _block_balance(swimmer, drive, drive_p, rp, kappa, D)
+        T = float(period)
+        rpp = swimmer.passive_rates(assemble(swimmer, drive, rp), drive_p / T) * T   # exact ODE, phase units
+        return PassiveCycle(swimmer=swimmer, drive=drive, drive_prime=drive_p, passive=rp, passive_prime=rpp,
+                            kappa=kappa, iterations=0, residual=float(np.max(np.abs(R))), geometry=geo)
+
+
+def _chain_rhs(swimmer, c, T):
+    def rhs(t, y):
+        a, ap = fourier.evaluate_at_many(c, t / T)
+        r = np.empty(swimmer.joint_count)
+        r[list(swimmer.driven_joints)] = a
+        r[list(swimmer.passive_joints)] = y
+        return swimmer.passive_rates(r, ap / T)
+    return rhs
+
+
+def chain_shooting_orbit(swimmer, drive_coefficients, period, waypoints, rtol=1e-11):
+    """Periodic passive samples (n, P) by shooting on the DOP853 period map."""
+    from scipy.integrate import solve_ivp
+    from scipy.optimize import brentq, root
+    c = np.atleast_2d(np.asarray(drive_coefficients, float))
+    T = float(period)
+    P = len(swimmer.passive_joints)
+    rhs = _chain_rhs(swimmer, c, T)
+
+    def flow(y0, dense=False):
+        sol = solve_ivp(rhs, (0, T), np.atleast_1d(y0), method='DOP853', rtol=rtol, atol=1e-13, dense_output=dense)
+        if not sol.success:
+            raise LimitCycleError(f'passive joint limit cycle: integration failed ({sol.message})')
+        return sol
+
+    y = np.zeros(P)
+    for _ in range(6):   # a few periods of the (contracting) transient
+        y = flow(y).y[:, -1]
+    if P == 1:
+        gap = lambda y0: flow([y0]).y[0, -1] - y0   # noqa: E731
+        lo, hi, step = y[0], y[0], max(1e-3, 1e-2 * abs(y[0]))
+        g_lo = g_hi = gap(y[0])
+        for _ in range(60):
+            if g_lo * g_hi <= 0:
+                break
+            lo, hi = lo - step, hi + step
+            g_lo, g_hi = gap(lo), gap(hi)
+            step *= 2
+        else:
+            raise LimitCycleError('passive joint limit cycle: no periodic orbit found by shooting')
+        y0 = np.array([lo if g_lo == 0 else hi if g_hi == 0 else brentq(gap, lo, hi, xtol=1e-14, rtol=1e-13)])
+    else:
+        sol = root(lambda y0: flow(y0).y[:, -1] - y0, y, method='hybr', tol=1e-13)
+        if not sol.success:
+            raise LimitCycleError(f'passive joint limit cycle: shooting failed ({sol.message})')
+        y0 = sol.x
+    sol = flow(y0, dense=True)
+    return sol.sol(fourier.phases(waypoints) * T).T
+
+
+def simulate_chain_transient(swimmer, drive_coefficients, period, cycles=10, passive_0=None, rtol=1e-10,
+                             atol=1e-12, points_per_cycle=200):
+    """Integrate the exact passive ODE of any chain from r_p(0) = passive_0 (error-controlled DOP853).
+
+    Returns (t, r (len(t), N-1)).  An independent check of the direct limit cycle."""
+    from scipy.integrate import solve_ivp
+    c = np.atleast_2d(np.asarray(drive_coefficients, float))
+    T = float(period)
+    P = len(swimmer.passive_joints)
+    y0 = np.zeros(P) if passive_0 is None else np.asarray(passive_0, float)
+    t_eval = np.linspace(0, cycles * T, cycles * points_per_cycle + 1)
+    sol = solve_ivp(_chain_rhs(swimmer, c, T), (0, cycles * T), y0, method='DOP853', rtol=rtol, atol=atol,
+                    t_eval=t_eval)
+    if not sol.success:
+        raise LimitCycleError(f'transient integration failed: {sol.message}')
+    a, _ = fourier.evaluate_at_many(c, sol.t / T)
+    return sol.t, assemble(swimmer, a, sol.y.T)
+
+
+# ---------------------------------------------------------------------- three-link view (A = P = 1)
+def _three_link(swimmer):
+    if swimmer.joint_count != 2 or swimmer.driven_joints != (0,):
+        raise ValueError('this three-link API needs alpha1 driven and alpha2 passive: use passive_cycle / '
+                         'passive_cycle_from_drives for other chains')
+
+
 def linear_response_samples(swimmer, alpha1, kappa):
     """Linear steady-state alpha2 at the sample phases of a sampled drive (last axis)."""
-    tf = TransferFunction.of(swimmer)
-    n = alpha1.shape[-1]
-    X = np.fft.rfft(alpha1, axis=-1)
-    k = np.fft.rfftfreq(n, 1.0 / n)
-    # in phase units: H = (2 pi i k) / (C_eq 2 pi i k + K_eq T), with K_eq T = -kappa / M21(0)
-    M0 = swimmer.metric(np.zeros(2))
-    kT = -np.asarray(kappa, float)[..., None] / M0[1, 0]
-    s = 2j * np.pi * k
-    H = s / (tf.C_eq * s + kT)
-    return np.fft.irfft(H * X, n=n, axis=-1)
+    _three_link(swimmer)
+    return linear_passive_samples(swimmer, np.asarray(alpha1, float)[..., None],
+                                  np.asarray(kappa, float)[..., None])[..., 0]
 
 
 @dataclass
 class LimitCycle:
-    """Exact periodic passive response on n phases tau_j = j/n."""
+    """Exact periodic passive response on n phases tau_j = j/n (three links: alpha1 driven, alpha2 passive)."""
 
     alpha1: np.ndarray
     alpha1_prime: np.ndarray
@@ -96,116 +362,40 @@ class LimitCycle:
     jacobian: np.ndarray | None = None    # dR/d alpha2 at the solution (..., n, n)
     geometry: object | None = None         # LocalGeometry with derivatives at the solution
 
+    @classmethod
+    def of(cls, pc: PassiveCycle) -> 'LimitCycle':
+        return cls(alpha1=pc.drive[..., 0], alpha1_prime=pc.drive_prime[..., 0], alpha2=pc.passive[..., 0],
+                   alpha2_prime=pc.passive_prime[..., 0], kappa=pc.kappa[..., 0], iterations=pc.iterations,
+                   residual=pc.residual, jacobian=pc.jacobian, geometry=pc.geometry)
+
 
 def limit_cycle(swimmer, alpha1, alpha1_prime, kappa, alpha2_guess=None, tol=1e-12,
                 max_iterations=40, keep_jacobian=False) -> LimitCycle:
-    """Exact steady-state passive response by harmonic-balance Newton iteration.
+    """Exact steady-state passive response by harmonic-balance Newton iteration (three links).
 
     alpha1, alpha1_prime: (..., n) drive and its phase derivative at tau_j = j / n.
     kappa: k T (broadcasts with the leading axes).  Raises LimitCycleError if it fails.
     """
+    _three_link(swimmer)
     alpha1 = np.asarray(alpha1, float)
-    alpha1_prime = np.asarray(alpha1_prime, float)
-    n = alpha1.shape[-1]
-    kappa = np.broadcast_to(np.asarray(kappa, float), alpha1.shape[:-1])
-    D = fourier.diff_matrix(n)
-    a2 = linear_response_samples(swimmer, alpha1, kappa) if alpha2_guess is None else np.array(alpha2_guess, float)
-    res = np.inf
-    for it in range(1, max_iterations + 1):
-        geo, a2p, R, J = _balance(swimmer, alpha1, alpha1_prime, a2, kappa, D)
-        res = float(np.max(np.abs(R))) if R.size else 0.0
-        scale = float(np.max(np.abs(geo.M[..., 1, 0] * alpha1_prime))) if R.size else 0.0
-        if it > 1 and res <= 1e-13 * max(scale, 1e-300):
-            break      # residual at round-off: converged even if an ill-conditioned step is not tiny
-        step = np.linalg.solve(J, -R[..., None])[..., 0]
-        a2 = a2 + step
-        if not np.all(np.isfinite(a2)):
-            raise LimitCycleError('passive joint limit cycle: Newton iteration diverged')
-        if np.max(np.abs(step)) < tol * max(1.0, float(np.max(np.abs(a2)))):
-            geo, a2p, R, J = _balance(swimmer, alpha1, alpha1_prime, a2, kappa, D)   # at the final a2
-            break
-    else:
-        raise LimitCycleError(f'passive joint limit cycle: no convergence in {max_iterations} Newton '
-                              f'iterations (residual {res:.2e})')
-    return LimitCycle(alpha1=alpha1, alpha1_prime=alpha1_prime, alpha2=a2, alpha2_prime=a2p,
-                      kappa=kappa, iterations=it, residual=float(np.max(np.abs(R))),
-                      jacobian=J if keep_jacobian else None, geometry=geo)
-
-
-def _balance(swimmer, alpha1, alpha1_prime, a2, kappa, D):
-    """Harmonic-balance state at a2: geometry (with derivatives), a2', residual
-    R = M22 a2' + kappa a2 + M21 alpha1' and its Jacobian dR/d alpha2."""
-    geo = swimmer.local(np.stack([alpha1, a2], axis=-1), derivatives=True)
-    M21, M22 = geo.M[..., 1, 0], geo.M[..., 1, 1]
-    dM21, dM22 = geo.dM[..., 1, 1, 0], geo.dM[..., 1, 1, 1]   # d/d alpha2
-    kappa = np.asarray(kappa, float)[..., None]
-    a2p = a2 @ D.T
-    R = M22 * a2p + kappa * a2 + M21 * alpha1_prime
-    J = M22[..., :, None] * D + (dM22 * a2p + kappa + dM21 * alpha1_prime)[..., :, None] * np.eye(D.shape[0])
-    return geo, a2p, R, J
+    kappa = np.broadcast_to(np.asarray(kappa, float), alpha1.shape[:-1])[..., None]
+    guess = None if alpha2_guess is None else np.asarray(alpha2_guess, float)[..., None]
+    pc = passive_cycle(swimmer, alpha1[..., None], np.asarray(alpha1_prime, float)[..., None], kappa, guess,
+                       tol, max_iterations, keep_jacobian)
+    return LimitCycle.of(pc)
 
 
 def limit_cycle_from_coefficients(swimmer, alpha1_coefficients, period, waypoints=128) -> LimitCycle:
-    """Exact limit cycle of a Fourier drive: harmonic balance, with a shooting fallback.
-
-    If Newton's method from the linear prediction fails (very large or very fast drives), the
-    periodic orbit is found by shooting instead -- a scalar fixed point alpha2(T) = alpha2(0)
-    of the error-controlled period map (secant/bisection) -- and harmonic balance is restarted
-    from it; if that still fails the shooting orbit itself (sampled from the dense output, its
-    derivative from the exact ODE) is returned.
-    """
+    """Exact limit cycle of a Fourier drive of alpha1 (three links), shooting fallback included."""
+    _three_link(swimmer)
     c = fourier.validate_coefficients(alpha1_coefficients, 'alpha1')
-    a1, a1p = fourier.sample(c, waypoints)
-    kappa = swimmer.stiffness * float(period)
-    try:
-        return limit_cycle(swimmer, a1, a1p, kappa)
-    except LimitCycleError:
-        pass
-    a2 = shooting_orbit(swimmer, c, float(period), waypoints)
-    try:
-        return limit_cycle(swimmer, a1, a1p, kappa, alpha2_guess=a2)
-    except LimitCycleError:
-        geo, _, R, _ = _balance(swimmer, a1, a1p, a2, kappa, fourier.diff_matrix(waypoints))
-        a2p = -(kappa * a2 + geo.M[..., 1, 0] * a1p) / geo.M[..., 1, 1]   # exact ODE, phase units
-        return LimitCycle(alpha1=a1, alpha1_prime=a1p, alpha2=a2, alpha2_prime=a2p, kappa=np.asarray(kappa),
-                          iterations=0, residual=float(np.max(np.abs(R))), geometry=geo)
+    return LimitCycle.of(passive_cycle_from_drives(swimmer, c[None], period, waypoints))
 
 
 def shooting_orbit(swimmer, alpha1_coefficients, period, waypoints, rtol=1e-11):
     """Periodic alpha2 samples by shooting on the period map (robust scalar root finding)."""
-    from scipy.integrate import solve_ivp
-    from scipy.optimize import brentq
-    c = np.asarray(alpha1_coefficients, float)
-    T = float(period)
-
-    def rhs(t, y):
-        a1, a1p = fourier.evaluate_at(c, t / T)
-        return [float(swimmer.passive_alpha2_rate(a1, a1p / T, y[0]))]
-
-    def flow(y0, dense=False):
-        sol = solve_ivp(rhs, (0, T), [y0], method='DOP853', rtol=rtol, atol=1e-13, dense_output=dense)
-        if not sol.success:
-            raise LimitCycleError(f'passive joint limit cycle: integration failed ({sol.message})')
-        return sol
-
-    # run a few periods of the transient (the map is contracting), then bracket the fixed point
-    y = 0.0
-    for _ in range(6):
-        y = flow(y).y[0, -1]
-    gap = lambda y0: flow(y0).y[0, -1] - y0   # noqa: E731
-    lo, hi, step = y, y, max(1e-3, 1e-2 * abs(y))
-    g_lo = g_hi = gap(y)
-    for _ in range(60):
-        if g_lo * g_hi <= 0:
-            break
-        lo, hi = lo - step, hi + step
-        g_lo, g_hi = gap(lo), gap(hi)
-        step *= 2
-    else:
-        raise LimitCycleError('passive joint limit cycle: no periodic orbit found by shooting')
-    y0 = lo if g_lo == 0 else hi if g_hi == 0 else brentq(gap, lo, hi, xtol=1e-14, rtol=1e-13)
-    sol = flow(y0, dense=True)
-    return sol.sol(fourier.phases(waypoints) * T)[0]
+    _three_link(swimmer)
+    return chain_shooting_orbit(swimmer, np.asarray(alpha1_coefficients, float)[None], period, waypoints, rtol)[:, 0]
 
 
 def simulate_transient(swimmer, alpha1_coefficients, period, cycles=10, alpha2_0=0.0, rtol=1e-10,
@@ -215,17 +405,7 @@ def simulate_transient(swimmer, alpha1_coefficients, period, cycles=10, alpha2_0
     Returns (t, alpha1(t), alpha2(t)).  Used to validate the direct limit-cycle solution and
     for the transient-vs-limit-cycle figures.
     """
-    from scipy.integrate import solve_ivp
+    _three_link(swimmer)
     c = fourier.validate_coefficients(alpha1_coefficients, 'alpha1')
-    T = float(period)
-
-    def rhs(t, y):
-        a1, a1p = fourier.evaluate_at(c, t / T)
-        return [float(swimmer.passive_alpha2_rate(a1, a1p / T, y[0]))]
-
-    t_eval = np.linspace(0, cycles * T, cycles * points_per_cycle + 1)
-    sol = solve_ivp(rhs, (0, cycles * T), [alpha2_0], method='DOP853', rtol=rtol, atol=atol, t_eval=t_eval)
-    if not sol.success:
-        raise LimitCycleError(f'transient integration failed: {sol.message}')
-    a1, _ = fourier.evaluate_at(c, sol.t / T)
-    return sol.t, a1, sol.y[0]
+    t, r = simulate_chain_transient(swimmer, c[None], period, cycles, [alpha2_0], rtol, atol, points_per_cycle)
+    return t, r[:, 0], r[:, 1]

@@ -197,6 +197,8 @@ def _local_soa(kind, lengths, c, kr, r, derivatives):
 def _gram(F):
     """G[u, v, n] = sum_l F[l, u, n] F[l, v, n] (symmetric: each pair once)."""
     U = F.shape[1]
+    if F.shape[2] < 4096:      # few points: one call (per-call overhead dominates)
+        return np.einsum('lun,lvn->uvn', F, F)
     G = np.empty((U, U, F.shape[2]))
     for u in range(U):
         for v in range(u, U):
