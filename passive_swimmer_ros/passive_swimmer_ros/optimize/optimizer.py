@@ -1,7 +1,9 @@
 """Optimal gaits: passive speed / efficiency, and the fully actuated (soap-bubble) comparison.
 
 Method (README "Optimizer"): SLSQP on the exact objective with exact gradients
-(problem.py), joint limits |alpha1|, |alpha2| <= joint_limit imposed at every waypoint.
+(problem.py) over every driven joint's Fourier coefficients and the period (any chain; the
+fully actuated problem drives every joint), joint limits |alpha_j| <= joint_limit_j imposed at
+every waypoint.
 Guarding against poor local optima: several seeds (sinusoids at a spread of periods
 around the passive joint's corner period T_c = 2 pi C_eq / K_eq, and for the fully actuated
 problem circles/ellipses of several sizes); every seed is run to convergence and the best
@@ -19,10 +21,11 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import minimize
 
+from ..parameters import MAX_FOURIER_ORDER, MAX_JOINT_ANGLE, MAX_WAYPOINTS, PERIOD_RANGE
 from ..physics import fourier
-from ..physics.frames import DEFAULT_FRAME, check_frame
+from ..physics.frames import DEFAULT_FRAME, check_frame, make_frame
 from ..physics.gait import GaitEvaluation, evaluate_gait
-from ..physics.passive import LimitCycleError, TransferFunction
+from ..physics.passive import LimitCycleError, TransferFunction, TransferMatrix
 from .problem import FullyActuatedProblem, PassiveProblem
 
 OBJECTIVES = ('speed', 'efficiency', 'fully-actuated')
@@ -57,34 +60,36 @@ class OptimizationResult:
         return d
 
     def sample(self, n: int = 100):
-        """t (n,), r (n, 2), r_dot (n, 2) over one period (exact passive response)."""
+        """t (n,), r (n, N-1), r_dot (n, N-1) over one period (exact passive response)."""
         if self.evaluation is None:
             raise ValueError('no gait: the optimization failed')
         T = self.period
-        ev = evaluate_gait(self.evaluation.swimmer, self.alpha1_coefficients, T,
-                           None if self.evaluation.passive else self.alpha2_coefficients,
-                           frame=self.evaluation.frame, waypoints=max(int(n), 16))
+        e0 = self.evaluation
+        sw = e0.swimmer
+        if e0.passive:
+            ev = evaluate_gait(sw, e0.drive_coefficients, T, frame=e0.frame, waypoints=max(int(n), 16))
+        else:
+            ev = evaluate_gait(sw, e0.drive_coefficients, T, {}, frame=e0.frame, waypoints=max(int(n), 16))
         if ev.r.shape[0] != n:  # evaluation may have used more waypoints: resample spectrally
             tau = np.arange(n) / n
-            a = []
-            for j in range(2):
-                cj = fourier.fit(ev.r[:, j], (ev.r.shape[0] - 1) // 2)
-                a.append(fourier.evaluate_at(cj, tau))
-            r = np.stack([a[0][0], a[1][0]], axis=-1)
-            rd = np.stack([a[0][1], a[1][1]], axis=-1) / T
-            return tau * T, r, rd
+            cj = fourier.fit(ev.r.T, (ev.r.shape[0] - 1) // 2)
+            a, ad = fourier.evaluate_at_many(cj, tau)
+            return tau * T, a, ad / T
         return ev.tau * T, ev.r, ev.r_dot
 
 
-def _validate(objective, fourier_order, joint_limit, waypoints, max_iterations):
+def _validate(objective, fourier_order, joint_limit, waypoints, max_iterations, swimmer=None):
     if objective not in OBJECTIVES:
         raise ValueError(f"objective must be one of {', '.join(OBJECTIVES)} (got {objective!r})")
-    if not (1 <= int(fourier_order) <= 8):
-        raise ValueError(f'fourier_order must be in 1..8 (got {fourier_order})')
-    if not (0 < float(joint_limit) <= np.pi):
-        raise ValueError(f'joint_limit must be in (0, pi] rad (got {joint_limit})')
-    if not (16 <= int(waypoints) <= 1024):
-        raise ValueError(f'waypoints must be in 16..1024 (got {waypoints})')
+    if not (1 <= int(fourier_order) <= MAX_FOURIER_ORDER):
+        raise ValueError(f'fourier_order must be in 1..{MAX_FOURIER_ORDER} (MAX_FOURIER_ORDER; got {fourier_order})')
+    lim = np.ravel(np.asarray(joint_limit, float))
+    if lim.size == 0 or not np.all((lim > 0) & (lim <= MAX_JOINT_ANGLE)):
+        raise ValueError(f'joint_limit must be in (0, pi] rad (MAX_JOINT_ANGLE; got {joint_limit})')
+    if swimmer is not None and lim.size not in (1, swimmer.joint_count):
+        raise ValueError(f'joint_limit: one value or one per joint ({swimmer.joint_count}), got {lim.size}')
+    if not (16 <= int(waypoints) <= MAX_WAYPOINTS):
+        raise ValueError(f'waypoints must be in 16..{MAX_WAYPOINTS} (MAX_WAYPOINTS; got {waypoints})')
     if int(waypoints) < 4 * int(fourier_order) + 4:
         raise ValueError(f'waypoints must be >= 4 fourier_order + 4 (got {waypoints})')
     if int(max_iterations) < 1:
@@ -92,8 +97,39 @@ def _validate(objective, fourier_order, joint_limit, waypoints, max_iterations):
 
 
 def corner_period(swimmer) -> float:
-    """2 pi / corner frequency of H(s) (s)."""
-    return 2 * np.pi / TransferFunction.of(swimmer).corner_frequency
+    """2 pi / corner frequency of H(s) (s); several passive joints: of the slowest relaxation mode."""
+    if len(swimmer.driven_joints) == 1 and len(swimmer.passive_joints) == 1:
+        return 2 * np.pi / TransferFunction.of(swimmer).corner_frequency
+    return 2 * np.pi / float(TransferMatrix.of(swimmer).corner_frequencies[0])
+
+
+def _chain_seeds(swimmer, order, joint_limit, objective):
+    """Seeds for chains other than one driven + one passive joint: sinusoidal drives (several drives
+    travelling one way or the other) at a spread of periods around the slowest corner period, the
+    amplitude scaled so that the high-frequency passive response stays within the joint limit."""
+    Tc = corner_period(swimmer)
+    tm = TransferMatrix.of(swimmer)
+    gain = np.abs(np.linalg.solve(tm.M_pp, tm.M_pa)).sum(axis=1).max()   # |H(inf)| row sums
+    lim = float(np.min(joint_limit))
+    A = len(swimmer.driven_joints)
+    amp = 0.85 * lim / max(1.0, gain)
+    factors = (0.5, 1.0, 2.0) if objective == 'speed' else (1.0, 4.0, 12.0)
+    phases = [0.0] if A == 1 else [np.pi / 2, -np.pi / 2]
+    seeds = []
+    for f in factors:
+        for ph in phases:
+            c = np.zeros((A, 2 * order + 1))
+            for i in range(A):
+                c[i, 1] = amp * np.sin(i * ph)
+                c[i, 2] = amp * np.cos(i * ph)
+            seeds.append((c[0] if A == 1 else c, f * Tc))
+    return seeds
+
+
+def _seeds(swimmer, order, joint_limit, objective):
+    if len(swimmer.driven_joints) == 1 and len(swimmer.passive_joints) == 1 and np.ndim(joint_limit) == 0:
+        return _passive_seeds(swimmer, order, joint_limit, objective)
+    return _chain_seeds(swimmer, order, joint_limit, objective)
 
 
 def _run_slsqp(problem, x0, bounds, max_iterations, progress, should_stop, label, it_offset=0, ftol=1e-10):
@@ -208,19 +244,23 @@ def optimize_passive(swimmer, objective='speed', fourier_order=4, joint_limit=2.
     frame = check_frame(frame)
     order = int(fourier_order)
     Tc = corner_period(swimmer)
-    seeds = seeds if seeds is not None else _passive_seeds(swimmer, order, joint_limit, objective)
+    seeds = seeds if seeds is not None else _seeds(swimmer, order, joint_limit, objective)
     # the passive swimmer's direction of travel is fixed by its dynamics: take it from a seed
     problem = PassiveProblem(swimmer, objective, fourier_order=order, waypoints=waypoints, frame=frame,
                              joint_limit=joint_limit, zero_net_rotation=zero_net_rotation)
     o = problem.evaluate(problem.pack(*seeds[0]))
     problem.configure(direction=1.0 if (not o['ok'] or o['g'][0] >= 0) else -1.0)
     m = 2 * order + 1
-    lower = np.log(Tc / 50)
+    lower = max(np.log(Tc / 50), np.log(PERIOD_RANGE[0]))
+    drive_bounds = [(-problem.joint_limits[j], problem.joint_limits[j]) for j in swimmer.driven_joints for _ in range(m)]
+
+    def period_bounds(cap):
+        return [(lower, min(np.log(cap * Tc), np.log(PERIOD_RANGE[1])))]
     best, best_f, iters, failures = None, -np.inf, 0, []
     stages = []
     try:
         if objective == 'speed':
-            bounds = [(-joint_limit, joint_limit)] * m + [(lower, np.log(20 * Tc))]
+            bounds = drive_bounds + period_bounds(20)
             best, best_f, iters, failures = _multistart(problem, seeds, bounds, max_iterations, progress,
                                                         should_stop, objective, iters)
         else:
@@ -231,13 +271,13 @@ def optimize_passive(swimmer, objective='speed', fourier_order=4, joint_limit=2.
             # gait is best) do not matter.
             cap, floor = EFFICIENCY_FIRST_CAP, EFFICIENCY_FIRST_FLOOR * joint_limit
             while True:
-                bounds = [(-joint_limit, joint_limit)] * m + [(lower, np.log(cap * Tc))]
+                bounds = drive_bounds + period_bounds(cap)
                 problem.configure(amplitude_floor=floor)
                 if best is None:
                     start = seeds
                 else:   # warm start, plus a fresh full-amplitude seed at the new cap
-                    fresh = np.zeros(m)
-                    fresh[2] = seeds[0][0][2]
+                    fresh = np.zeros_like(np.asarray(seeds[0][0], float))
+                    fresh[..., 2] = np.asarray(seeds[0][0], float)[..., 2]
                     start = [problem.unpack(best), (fresh, cap * Tc)]
                 x, f, iters, fails = _multistart(problem, start, bounds, max_iterations, progress, should_stop,
                                                  f'{objective} (T <= {cap:g} T_c, rms alpha1 >= {floor:.3g})',
@@ -263,10 +303,11 @@ def optimize_passive(swimmer, objective='speed', fourier_order=4, joint_limit=2.
                                   iterations=iters, evaluations=problem.evaluations,
                                   wall_time=time.perf_counter() - t0, seeds=len(seeds))
     c, T = problem.unpack(best)
-    ev = evaluate_gait(swimmer, c, T, frame=frame, waypoints=max(128, waypoints))
+    drives = _drive_dict(swimmer, c)
+    ev = evaluate_gait(swimmer, drives, T, frame=frame, waypoints=max(128, waypoints))
     extra = {'corner_period': Tc, 'period_over_corner_period': T / Tc}
     if objective == 'efficiency':
-        ev2 = evaluate_gait(swimmer, c, 2 * T, frame=frame, waypoints=max(128, waypoints))
+        ev2 = evaluate_gait(swimmer, drives, 2 * T, frame=frame, waypoints=max(128, waypoints))
         extra['efficiency_gain_at_double_period'] = ev2.efficiency / ev.efficiency - 1
         extra['continuation'] = stages
         last = stages[-1] if stages else {}
@@ -278,31 +319,56 @@ def optimize_passive(swimmer, objective='speed', fourier_order=4, joint_limit=2.
     wall = time.perf_counter() - t0
     figure = ev.speed if objective == 'speed' else ev.efficiency
     unit = 'body lengths/s' if objective == 'speed' else 'per energy unit'
-    msg = (f'{swimmer.kind} passive {objective} optimum: {objective} {figure:.6g} {unit}, period {T:.4g} s, '
+    msg = (f'{swimmer.name} passive {objective} optimum: {objective} {figure:.6g} {unit}, period {T:.4g} s, '
            f'max |alpha| {ev.max_abs_alpha.max():.3f} rad, {iters} iterations, {wall:.2f} s')
-    return OptimizationResult(True, msg, objective, alpha1_coefficients=c, alpha2_coefficients=ev.alpha2_coefficients,
+    return OptimizationResult(True, msg, objective, alpha1_coefficients=ev.alpha1_coefficients,
+                              alpha2_coefficients=ev.alpha2_coefficients,
                               period=T, evaluation=ev, iterations=iters, evaluations=problem.evaluations,
                               wall_time=wall, seeds=len(seeds), extra=extra)
+
+
+def _drive_dict(swimmer, c):
+    c = np.atleast_2d(np.asarray(c, float))
+    return {j + 1: cj for j, cj in zip(swimmer.driven_joints, c)}
+
+
+def _fully_actuated_seeds(J, order, joint_limit):
+    """Loops in shape space: for two joints circles / an ellipse (alpha1 cos, alpha2 sin); for more
+    joints travelling waves alpha_j = R sin(2 pi tau - j phi) of a few sizes and phase lags."""
+    m = 2 * order + 1
+    lim = float(np.min(joint_limit))
+    seeds = []
+    if J == 2:
+        for radius, ratio in ((0.5, 1.0), (1.0, 1.0), (1.5, 0.6)):
+            c = np.zeros((2, m))
+            c[0, 1] = radius * lim * 0.5 * ratio
+            c[1, 2] = radius * lim * 0.5
+            seeds.append(c.ravel())
+        return seeds
+    for radius, lag in ((0.5, np.pi / 2), (1.0, np.pi / 2), (1.0, np.pi / 3), (1.0, -np.pi / 2)):
+        c = np.zeros((J, m))
+        for j in range(J):
+            c[j, 1] = -radius * lim * 0.5 * np.sin(j * lag)    # R sin(2 pi tau - j lag)
+            c[j, 2] = radius * lim * 0.5 * np.cos(j * lag)
+        c[0, 1], c[0, 2] = c[0, 2], 0.0                           # gauge s1 of alpha1 = 0: start as cos
+        seeds.append(c.ravel())
+    return seeds
 
 
 def optimize_fully_actuated(swimmer, fourier_order=4, joint_limit=2.0, frame=DEFAULT_FRAME, waypoints=100,
                             max_iterations=200, progress=None, should_stop=lambda: False, power=None,
                             zero_net_rotation=True) -> OptimizationResult:
-    """Maximise g_x / s (soap-bubble); executed at constant power `power` (default: 1e-3)."""
+    """Maximise g_x / s (soap-bubble) with every joint driven; executed at constant power `power`
+    (default: 1e-3)."""
     t0 = time.perf_counter()
     frame = check_frame(frame)
     order = int(fourier_order)
     m = 2 * order + 1
-    seeds = []
-    for radius, ratio in ((0.5, 1.0), (1.0, 1.0), (1.5, 0.6)):
-        c1 = np.zeros(m)
-        c2 = np.zeros(m)
-        c1[1] = radius * joint_limit * 0.5 * ratio
-        c2[2] = radius * joint_limit * 0.5
-        seeds.append(np.concatenate([c1, c2]))
+    J = swimmer.joint_count
+    seeds = _fully_actuated_seeds(J, order, joint_limit)
     problem = FullyActuatedProblem(swimmer, fourier_order=order, waypoints=waypoints, frame=frame,
                                    joint_limit=joint_limit, zero_net_rotation=zero_net_rotation)
-    bounds = [(-joint_limit, joint_limit)] * (2 * m)
+    bounds = [(-problem.joint_limits[j], problem.joint_limits[j]) for j in range(J) for _ in range(m)]
     bounds[2] = (0.0, 0.0)   # phase gauge: s1 of alpha1 = 0 (a time shift of the loop changes nothing)
     best, best_f, iters = None, -np.inf, 0
     try:
@@ -319,37 +385,44 @@ def optimize_fully_actuated(swimmer, fourier_order=4, joint_limit=2.0, frame=DEF
         return OptimizationResult(False, 'no feasible fully actuated gait found', 'fully-actuated',
                                   iterations=iters, evaluations=problem.evaluations,
                                   wall_time=time.perf_counter() - t0, seeds=len(seeds))
-    c1, c2 = problem.unpack(best)
+    cs = problem.unpack(best)
     o = problem.evaluate(best)
     P = 1e-3 if power is None else float(power)
     s = o['s']
     T = s / np.sqrt(P)   # constant-power execution: s = sqrt(P) T
-    c1r, c2r = constant_power_coefficients(swimmer, c1, c2, order_out=max(order, 32), n=2048)
-    ev = evaluate_gait(swimmer, c1r, T, alpha2_coefficients=c2r, frame=frame, waypoints=max(128, waypoints))
+    cr = constant_power_series(swimmer, np.stack(cs), order_out=max(order, 32), n=2048)
+    series = {j + 1: cr[j] for j in range(J)}
+    drives = {k: v for k, v in series.items() if k - 1 in swimmer.driven_joints}
+    prescribed = {k: v for k, v in series.items() if k - 1 not in swimmer.driven_joints}
+    ev = evaluate_gait(swimmer, drives, T, prescribed, frame=frame, waypoints=max(128, waypoints))
     eta2 = float(o['f'])
-    extra = {'displacement_per_path_length': eta2, 'g_x': float(np.hypot(o['g'][0], o['g'][1])), 's': float(s),
+    g = o['g']
+    extra = {'displacement_per_path_length': eta2, 'g_x': float(np.hypot(g[0], g[1])),
+             'net_translation': float(np.hypot(g[0], g[1])), 'g_x_signed': float(g[0]),
+             'image_frame': problem.frame.name, 's': float(s),
              'power': P, 'speed_at_power': eta2 * np.sqrt(P),
              'pacing': 'constant power (reparametrised by metric arc length)',
-             'image_coefficients_alpha1': c1.tolist(), 'image_coefficients_alpha2': c2.tolist()}
+             'image_coefficients_alpha1': cs[0].tolist(),
+             'image_coefficients': {str(j + 1): c.tolist() for j, c in enumerate(cs)}}
+    if J > 1:
+        extra['image_coefficients_alpha2'] = cs[1].tolist()
     wall = time.perf_counter() - t0
-    msg = (f'{swimmer.kind} fully actuated optimum: g_x/s {eta2:.6g}, g_x {extra["g_x"]:.4g}, s {s:.4g}, '
-           f'speed {eta2 * np.sqrt(P):.4g} at power {P:.3g}; {iters} iterations, {wall:.2f} s')
-    return OptimizationResult(True, msg, 'fully-actuated', alpha1_coefficients=c1r, alpha2_coefficients=c2r,
+    msg = (f'{swimmer.name} fully actuated optimum: |g|/s {eta2:.6g}, |g| {extra["g_x"]:.4g} (g_x {g[0]:.4g} in '
+           f'{problem.frame.name}), s {s:.4g}, speed {eta2 * np.sqrt(P):.4g} at power {P:.3g}; {iters} iterations, '
+           f'{wall:.2f} s')
+    return OptimizationResult(True, msg, 'fully-actuated', alpha1_coefficients=cr[0],
+                              alpha2_coefficients=cr[1] if J > 1 else None,
                               period=T, evaluation=ev, iterations=iters, evaluations=problem.evaluations,
                               wall_time=wall, seeds=len(seeds), extra=extra)
 
 
-def constant_power_coefficients(swimmer, c1, c2, order_out=8, n=512):
-    """Re-pace a closed shape path to constant power (constant metric speed).
-
-    Samples the path densely, computes metric arc length, and re-samples at equal arc length;
-    returns Fourier coefficients (order_out) of the re-paced joint angles.
-    """
+def constant_power_series(swimmer, coefficients, order_out=8, n=512):
+    """Re-pace a closed shape path (one series per joint, (N-1, m)) to constant power (constant
+    metric speed): sample densely, compute metric arc length, re-sample at equal arc length;
+    returns the re-paced joints' Fourier coefficients (N-1, 2 order_out + 1)."""
+    C = np.atleast_2d(np.asarray(coefficients, float))
     tau = np.arange(n) / n
-    a1, a1p = fourier.evaluate_at(c1, tau)
-    a2, a2p = fourier.evaluate_at(c2, tau)
-    r = np.stack([a1, a2], -1)
-    rp = np.stack([a1p, a2p], -1)
+    r, rp = fourier.evaluate_at_many(C, tau)
     M = swimmer.metric(r)
     speed = np.sqrt(np.einsum('ni,nij,nj->n', rp, M, rp))
     # cumulative arc length (spectral antiderivative of the periodic part)
@@ -358,9 +431,17 @@ def constant_power_coefficients(swimmer, c1, c2, order_out=8, n=512):
     s = s_tot * tau + _antiderivative(speed - s_tot)
     s_new = s_tot * tau
     sigma = np.interp(s_new, s, tau)      # phase at equal arc length (monotone)
-    b1, _ = fourier.evaluate_at(c1, sigma)
-    b2, _ = fourier.evaluate_at(c2, sigma)
-    return fourier.fit(b1, order_out), fourier.fit(b2, order_out)
+    b, _ = fourier.evaluate_at_many(C, sigma)
+    return fourier.fit(b.T, order_out)
+
+
+def constant_power_coefficients(swimmer, c1, c2, order_out=8, n=512):
+    """Three-link view of constant_power_series: (alpha1, alpha2) coefficients re-paced."""
+    m = max(np.size(c1), np.size(c2))
+    C = np.zeros((2, m))
+    C[0, :np.size(c1)], C[1, :np.size(c2)] = c1, c2
+    out = constant_power_series(swimmer, C, order_out, n)
+    return out[0], out[1]
 
 
 def optimize_gait(swimmer, objective='speed', fourier_order=4, joint_limit=2.0, frame=DEFAULT_FRAME,
@@ -368,7 +449,11 @@ def optimize_gait(swimmer, objective='speed', fourier_order=4, joint_limit=2.0, 
                   **kw) -> OptimizationResult:
     """Entry point used by the CLI and the ROS node.  Bad parameters raise ValueError."""
     objective = str(objective).strip().lower().replace('_', '-')
-    _validate(objective, fourier_order, joint_limit, waypoints, max_iterations)
+    _validate(objective, fourier_order, joint_limit, waypoints, max_iterations, swimmer)
+    make_frame(swimmer, frame)   # a frame this swimmer does not have is refused here (ValueError)
+    if objective != 'fully-actuated' and not swimmer.passive_joints:
+        raise ValueError(f"objective {objective!r} needs a passive joint (every joint of {swimmer.name} is driven): "
+                         f"use 'fully-actuated'")
     t0 = time.perf_counter()
     try:
         if objective == 'fully-actuated':

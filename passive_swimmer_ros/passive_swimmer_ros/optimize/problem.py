@@ -1,10 +1,11 @@
 """Gait objectives with exact gradients (forward-mode tangents through every step).
 
-Passive swimmer, parameters p = (c, log T), c = alpha1 Fourier coefficients (c0,c1,s1,...):
+Passive swimmer (any chain), parameters p = (c, log T), c = every driven joint's Fourier
+coefficients (c0,c1,s1,...) in driven-joint order:
 
-  alpha1 = Phi c                       (n equally spaced phases)
-  alpha2 = exact limit cycle            R(alpha2; c, kappa = k T) = 0   (harmonic balance)
-  d alpha2/dp = -J^-1 dR/dp              (implicit function theorem; J the Newton Jacobian)
+  r_a = Phi c_a                        (n equally spaced phases, each driven joint a)
+  r_p = exact limit cycle              R(r_p; c, kappa = K T) = 0   (block harmonic balance)
+  d r_p/dp = -J^-1 dR/dp               (implicit function theorem; J the block Newton Jacobian)
   xi = -A(r) r'  ->  g = exact reconstruction (spectral), tangent propagated exactly
   g in the chosen frame = beta(r0)^-1 g beta(r0)
   E = (1/T) mean(r'^T M r'),  s = mean(sqrt(r'^T M r'))
@@ -14,7 +15,7 @@ eqs. fouriergrad1-2) carried out exactly on the nonlinear limit cycle instead of
 transfer function, and with the exact displacement instead of its CCF approximation: the
 value and the gradient are of the same function, so SLSQP converges to a true optimum.
 
-Fully actuated swimmer, p = (c1, c2): g_x / s is independent of the pacing (both are
+Fully actuated swimmer (every joint driven), p = (c_1, ..., c_{N-1}): g_x / s is independent of the pacing (both are
 path integrals of the image), so only the image is optimised; it is then executed at constant
 power (speed (g_x/s) sqrt(P)).
 """
@@ -24,7 +25,7 @@ import numpy as np
 
 from ..physics import fourier
 from ..physics.frames import make_frame
-from ..physics.passive import LimitCycleError, limit_cycle
+from ..physics.passive import LimitCycleError, assemble, passive_cycle
 from ..physics.reconstruction import net_displacement
 
 
@@ -82,7 +83,9 @@ class GaitProblem:
         self.order = int(fourier_order)
         self.n = int(waypoints)
         self.frame = make_frame(swimmer, frame)
-        self.joint_limit = float(joint_limit)
+        lim = np.broadcast_to(np.asarray(joint_limit, float), (swimmer.joint_count,))
+        self.joint_limits = lim.copy()       # per joint (rad)
+        self.joint_limit = float(lim.max()) if np.all(lim == lim[0]) else lim.copy()
         self.phi, self.dphi = fourier.basis(self.order, self.n)
         self.D = fourier.diff_matrix(self.n)
         # joint limits are imposed on a 3x denser set of phases (spectral interpolation of the
@@ -135,79 +138,97 @@ class GaitProblem:
 
     @property
     def constraint_count(self):
-        return 4 * self.F.shape[0] + (getattr(self, 'amplitude_floor', None) is not None)
+        return 2 * self.swimmer.joint_count * self.F.shape[0] + (getattr(self, 'amplitude_floor', None) is not None)
 
-    def constraint_values(self, alpha, dalpha):
+    def joint_constraints(self, r, dr):
+        """limit_j - |alpha_j| >= 0 for every joint (joint order), with Jacobian rows."""
+        parts = [self.constraint_values(r[:, j], dr[:, :, j], self.joint_limits[j]) for j in range(r.shape[-1])]
+        return [v for v, _ in parts], [jc for _, jc in parts]
+
+    def constraint_values(self, alpha, dalpha, limit=None):
         """limit - |alpha| >= 0 at the oversampled phases (2 m rows per joint), with Jacobian rows."""
         alpha = self.F @ alpha
         dalpha = dalpha @ self.F.T
-        L = self.joint_limit
+        L = float(self.joint_limits[0] if limit is None else limit)
         vals = np.concatenate([L - alpha, L + alpha])
         jac = np.concatenate([-dalpha.T, dalpha.T])
         return vals, jac
 
 
 class PassiveProblem(GaitProblem):
-    """Speed (g_x / T) or efficiency (g_x / E) of the passive swimmer, x = (c, log T)."""
+    """Speed (g_x / T) or efficiency (g_x / E) of a passive swimmer, x = (c_a for every driven joint, log T)."""
 
     def __init__(self, swimmer, objective='speed', direction=1.0, **kw):
         super().__init__(swimmer, **kw)
         if objective not in ('speed', 'efficiency'):
             raise ValueError(f"objective must be 'speed' or 'efficiency' (got {objective!r})")
+        if not swimmer.passive_joints:
+            raise ValueError('a passive-swimmer objective needs a passive joint (every joint is driven)')
         self.objective = objective
         self.direction = float(direction)
         self._alpha2_guess = None
-        self.amplitude_floor = None   # optional: rms oscillation of alpha1 >= floor [rad]
+        self.amplitude_floor = None   # optional: rms oscillation of the drives >= floor [rad]
+        self.drives = len(swimmer.driven_joints)
 
     @property
     def size(self):
-        return 2 * self.order + 2
+        return self.drives * (2 * self.order + 1) + 1
 
     def pack(self, coefficients, period):
-        return np.concatenate([np.asarray(coefficients, float), [np.log(period)]])
+        return np.concatenate([np.ravel(np.asarray(coefficients, float)), [np.log(period)]])
 
     def unpack(self, x):
-        return np.asarray(x[:-1], float), float(np.exp(x[-1]))
+        """(c, T): c (m,) for one driven joint (three-link API), else (A, m)."""
+        c = np.asarray(x[:-1], float)
+        return (c if self.drives == 1 else c.reshape(self.drives, -1)), float(np.exp(x[-1]))
 
     def _evaluate(self, x):
         c, T = self.unpack(x)
+        c = np.atleast_2d(c)
         sw, n, P = self.swimmer, self.n, self.size
-        k = sw.stiffness
-        a1 = self.phi @ c
-        a1p = self.dphi @ c
+        A, m = c.shape
+        a, p = list(sw.driven_joints), list(sw.passive_joints)
+        kappa = sw.stiffness_vector * T
+        ra = self.phi @ c.T                        # (n, A)
+        rap = self.dphi @ c.T
         guess = self._alpha2_guess
         try:
-            lc = limit_cycle(sw, a1, a1p, k * T, alpha2_guess=guess, keep_jacobian=True)
+            pc = passive_cycle(sw, ra, rap, kappa, guess=guess, keep_jacobian=True)
         except LimitCycleError:
             try:
-                lc = limit_cycle(sw, a1, a1p, k * T, keep_jacobian=True)
+                pc = passive_cycle(sw, ra, rap, kappa, keep_jacobian=True)
             except LimitCycleError as exc:
                 return {'ok': False, 'reason': str(exc)}
-        self._alpha2_guess = lc.alpha2
-        geo = lc.geometry
-        a2, a2p = lc.alpha2, lc.alpha2_prime
-        # tangents of the drive: (P, n)
-        da1 = np.zeros((P, n))
-        da1p = np.zeros((P, n))
-        da1[:-1] = self.phi.T
-        da1p[:-1] = self.dphi.T
-        # dR/dp: R = M22 a2' + kappa a2 + M21 a1'
-        dM21_1, dM22_1 = geo.dM[:, 0, 1, 0], geo.dM[:, 0, 1, 1]   # d/d alpha1
-        dRdp = (dM22_1 * a2p + dM21_1 * a1p) * da1 + geo.M[:, 1, 0] * da1p
-        dRdp[-1] = k * T * a2            # d/d log T of kappa a2
-        da2 = -np.linalg.solve(lc.jacobian, dRdp.T).T   # (P, n)
-        da2p = da2 @ self.D.T
-        r = np.stack([a1, a2], axis=-1)
-        rp = np.stack([a1p, a2p], axis=-1)
-        dr = np.stack([da1, da2], axis=-1)
-        drp = np.stack([da1p, da2p], axis=-1)
+        self._alpha2_guess = pc.passive
+        geo = pc.geometry
+        rp_, rpp_ = pc.passive, pc.passive_prime
+        # tangents of the drives: (P, n, A)
+        dra = np.zeros((P, n, A))
+        drap = np.zeros((P, n, A))
+        for i in range(A):
+            dra[i * m:(i + 1) * m, :, i] = self.phi.T
+            drap[i * m:(i + 1) * m, :, i] = self.dphi.T
+        r = assemble(sw, ra, rp_)
+        rp = assemble(sw, rap, rpp_)
+        # dR/dp at fixed r_p: R = (M r')_p + kappa r_p
+        G = np.einsum('naps,ns->nap', geo.dM[:, a][:, :, p], rp)        # d(M r')_p / d r_a at fixed r'
+        Mpa = geo.M[:, p][:, :, a]
+        dRdp = np.einsum('xna,nap->xnp', dra, G) + np.einsum('xna,npa->xnp', drap, Mpa)
+        dRdp[-1] = kappa * rp_                   # d/d log T of kappa r_p
+        Pp = len(p)
+        dpas = -np.linalg.solve(pc.jacobian, dRdp.reshape(P, n * Pp).T).T.reshape(P, n, Pp)
+        dpasp = np.einsum('jl,xlp->xjp', self.D, dpas)
+        dr = np.zeros((P, n, sw.joint_count))
+        drp = np.zeros((P, n, sw.joint_count))
+        dr[..., a], drp[..., a] = dra, drap
+        dr[..., p], drp[..., p] = dpas, dpasp
         g, dg = self._displacement(r, rp, dr, drp, geo)
-        p, dp, _ = self._power_terms(rp, drp, dr, geo)
+        pw, dpw, _ = self._power_terms(rp, drp, dr, geo)
         # progress = |translation| per cycle (frame invariant when the net rotation is zero)
         gx = np.hypot(g[0], g[1])
         dgx = (g[0] * dg[:, 0] + g[1] * dg[:, 1]) / max(gx, 1e-300)
-        E = p.mean() / T
-        dE = dp.mean(axis=1) / T
+        E = pw.mean() / T
+        dE = dpw.mean(axis=1) / T
         dE[-1] -= E                      # d/d log T of 1/T
         if self.objective == 'speed':
             f = gx / T
@@ -216,23 +237,24 @@ class PassiveProblem(GaitProblem):
         else:
             f = gx / E
             df = dgx / E - gx * dE / E ** 2
-        cv1, cj1 = self.constraint_values(a1, da1)
-        cv2, cj2 = self.constraint_values(a2, da2)
-        cons, cons_jac = [cv1, cv2], [cj1, cj2]
+        cons, cons_jac = self.joint_constraints(r, dr)
         if self.amplitude_floor is not None:
-            rms = np.sqrt(0.5 * np.sum(c[1:] ** 2))
+            osc = c[:, 1:]
+            rms = np.sqrt(0.5 * np.sum(osc ** 2))
             row = np.zeros((1, P))
-            row[0, 1:-1] = 0.5 * c[1:] / max(rms, 1e-12)
+            grad = np.zeros_like(c)
+            grad[:, 1:] = 0.5 * osc / max(rms, 1e-12)
+            row[0, :-1] = grad.ravel()
             cons.append([rms - self.amplitude_floor])
             cons_jac.append(row)
-        out = {'ok': True, 'f': f, 'df': df, 'g': g, 'dg': dg, 'E': E, 'T': T, 'c': c,
+        out = {'ok': True, 'f': f, 'df': df, 'g': g, 'dg': dg, 'E': E, 'T': T, 'c': self.unpack(x)[0],
                'cons': np.concatenate(cons), 'cons_jac': np.concatenate(cons_jac),
-               'alpha2': a2}
+               'alpha2': rp_[:, 0], 'passive': rp_}
         return out
 
 
 class FullyActuatedProblem(GaitProblem):
-    """|g| / s over both joints' coefficients, x = (c1, c2).
+    """|g| / s over every joint's coefficients, x = (c_1, ..., c_{N-1}).
 
     |g| is the net translation per cycle (= |g_x| in the direction of travel; with zero net
     rotation it is the same in every body frame).  The time-shift invariance of a Fourier loop
@@ -252,26 +274,26 @@ class FullyActuatedProblem(GaitProblem):
 
     @property
     def size(self):
-        return 2 * (2 * self.order + 1)
+        return self.swimmer.joint_count * (2 * self.order + 1)
 
     def unpack(self, x):
+        """One coefficient array per joint (joint order)."""
         m = 2 * self.order + 1
-        return np.asarray(x[:m], float), np.asarray(x[m:], float)
+        x = np.asarray(x, float)
+        return tuple(x[j * m:(j + 1) * m] for j in range(self.swimmer.joint_count))
 
     def _evaluate(self, x):
-        c1, c2 = self.unpack(x)
+        cs = self.unpack(x)
         n, m = self.n, 2 * self.order + 1
-        P = 2 * m
-        a1, a1p = self.phi @ c1, self.dphi @ c1
-        a2, a2p = self.phi @ c2, self.dphi @ c2
-        r = np.stack([a1, a2], axis=-1)
-        rp = np.stack([a1p, a2p], axis=-1)
-        dr = np.zeros((P, n, 2))
-        drp = np.zeros((P, n, 2))
-        dr[:m, :, 0] = self.phi.T
-        dr[m:, :, 1] = self.phi.T
-        drp[:m, :, 0] = self.dphi.T
-        drp[m:, :, 1] = self.dphi.T
+        J = len(cs)
+        P = J * m
+        C = np.stack(cs)
+        r, rp = self.phi @ C.T, self.dphi @ C.T          # (n, J)
+        dr = np.zeros((P, n, J))
+        drp = np.zeros((P, n, J))
+        for j in range(J):
+            dr[j * m:(j + 1) * m, :, j] = self.phi.T
+            drp[j * m:(j + 1) * m, :, j] = self.dphi.T
         geo = self.swimmer.local(r, derivatives=True)
         g, dg = self._displacement(r, rp, dr, drp, geo)
         p, dp, _ = self._power_terms(rp, drp, dr, geo)
@@ -289,8 +311,7 @@ class FullyActuatedProblem(GaitProblem):
             dq = dp.mean(axis=1) / (2 * q)
             f = gx / q
             df = dgx / q - gx * dq / q ** 2
-        cv1, cj1 = self.constraint_values(a1, dr[:, :, 0])
-        cv2, cj2 = self.constraint_values(a2, dr[:, :, 1])
-        out = {'ok': True, 'f': f, 'df': df, 'g': g, 'dg': dg, 's': s, 'c1': c1, 'c2': c2,
-               'cons': np.concatenate([cv1, cv2]), 'cons_jac': np.concatenate([cj1, cj2])}
+        cons, cons_jac = self.joint_constraints(r, dr)
+        out = {'ok': True, 'f': f, 'df': df, 'g': g, 'dg': dg, 's': s, 'c': cs, 'c1': cs[0],
+               'c2': cs[1] if J > 1 else None, 'cons': np.concatenate(cons), 'cons_jac': np.concatenate(cons_jac)}
         return out
