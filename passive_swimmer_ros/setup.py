@@ -30,6 +30,7 @@ setup(
         ('share/' + PACKAGE, ['package.xml']),
         ('share/' + PACKAGE + '/launch', glob('launch/*.launch.py')),
         ('share/' + PACKAGE + '/config', glob('config/*.yaml')),
+        ('share/' + PACKAGE + '/config/swimmers', glob('config/swimmers/*.yaml')),
         ('lib/' + PACKAGE, sorted(os.path.join('lib_wrappers', n) for n in EXECUTABLES)),
     ],
     install_requires=['setuptools', 'numpy', 'scipy', 'matplotlib', 'mcap', 'rosbags', 'PyYAML'],

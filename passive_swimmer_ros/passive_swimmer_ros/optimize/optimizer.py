@@ -103,26 +103,35 @@ def corner_period(swimmer) -> float:
     return 2 * np.pi / float(TransferMatrix.of(swimmer).corner_frequencies[0])
 
 
+def corner_periods(swimmer) -> np.ndarray:
+    """2 pi / every relaxation rate of the passive joints (s), descending (slowest first)."""
+    return 2 * np.pi / TransferMatrix.of(swimmer).corner_frequencies
+
+
 def _chain_seeds(swimmer, order, joint_limit, objective):
     """Seeds for chains other than one driven + one passive joint: sinusoidal drives (several drives
     travelling one way or the other) at a spread of periods around the slowest corner period, the
     amplitude scaled so that the high-frequency passive response stays within the joint limit."""
     Tc = corner_period(swimmer)
+    Tf = float(corner_periods(swimmer)[-1])
     tm = TransferMatrix.of(swimmer)
     gain = np.abs(np.linalg.solve(tm.M_pp, tm.M_pa)).sum(axis=1).max()   # |H(inf)| row sums
     lim = float(np.min(joint_limit))
     A = len(swimmer.driven_joints)
     amp = 0.85 * lim / max(1.0, gain)
-    factors = (0.5, 1.0, 2.0) if objective == 'speed' else (1.0, 4.0, 12.0)
+    if objective == 'speed':
+        periods = (0.5 * Tf, Tf, np.sqrt(Tf * Tc)) if Tf < 0.5 * Tc else (0.5 * Tc, Tc, 2 * Tc)
+    else:
+        periods = (Tc, 4 * Tc, 12 * Tc)
     phases = [0.0] if A == 1 else [np.pi / 2, -np.pi / 2]
     seeds = []
-    for f in factors:
+    for T in periods:
         for ph in phases:
             c = np.zeros((A, 2 * order + 1))
             for i in range(A):
                 c[i, 1] = amp * np.sin(i * ph)
                 c[i, 2] = amp * np.cos(i * ph)
-            seeds.append((c[0] if A == 1 else c, f * Tc))
+            seeds.append((c[0] if A == 1 else c, T))
     return seeds
 
 
@@ -251,8 +260,9 @@ def optimize_passive(swimmer, objective='speed', fourier_order=4, joint_limit=2.
     o = problem.evaluate(problem.pack(*seeds[0]))
     problem.configure(direction=1.0 if (not o['ok'] or o['g'][0] >= 0) else -1.0)
     m = 2 * order + 1
-    lower = max(np.log(Tc / 50), np.log(PERIOD_RANGE[0]))
-    drive_bounds = [(-problem.joint_limits[j], problem.joint_limits[j]) for j in swimmer.driven_joints for _ in range(m)]
+    lower = max(np.log(min(Tc, float(corner_periods(swimmer)[-1])) / 50), np.log(PERIOD_RANGE[0]))
+    drive_bounds = [(-problem.joint_limits[j], problem.joint_limits[j])
+                    for j in swimmer.driven_joints for _ in range(m)]
 
     def period_bounds(cap):
         return [(lower, min(np.log(cap * Tc), np.log(PERIOD_RANGE[1])))]

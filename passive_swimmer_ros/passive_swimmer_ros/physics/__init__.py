@@ -1,14 +1,19 @@
-"""Physics core: RFT three-link swimmers with a passive elastic joint (no ROS imports)."""
-from .swimmer import JOINT_NAMES, SWIMMER_KINDS, LocalGeometry, Swimmer, make_swimmer
+"""Physics core: RFT link swimmers (serial chains of N >= 2 links and the T-link) with driven and
+passive elastic joints (no ROS imports)."""
+from . import fourier
+from .ccf import ccf, ccf_grid
+from .definition import load_swimmer, preset_names, resolve_swimmer, swimmer_from_definition
+from .drives import drive_matrix
+from .frames import DEFAULT_FRAME, FRAMES, frame_error, make_frame
+from .gait import GaitEvaluation, evaluate_chain, evaluate_gait
+from .passive import (LimitCycleError, PassiveCycle, TransferFunction, TransferMatrix, limit_cycle, passive_cycle,
+                      passive_cycle_from_drives, simulate_chain_transient, simulate_transient)
+from .reconstruction import net_displacement
+from .swimmer import DRIVEN, JOINT_NAMES, SWIMMER_KINDS, LocalGeometry, Swimmer, make_chain, make_swimmer
 
-__all__ = ['JOINT_NAMES', 'SWIMMER_KINDS', 'LocalGeometry', 'Swimmer', 'make_swimmer']
-from . import fourier  # noqa: E402
-from .ccf import ccf, ccf_grid  # noqa: E402
-from .frames import DEFAULT_FRAME, FRAMES, make_frame  # noqa: E402
-from .gait import GaitEvaluation, evaluate_gait  # noqa: E402
-from .passive import LimitCycleError, TransferFunction, limit_cycle, simulate_transient  # noqa: E402
-from .reconstruction import net_displacement  # noqa: E402
-
-__all__ += ['fourier', 'ccf', 'ccf_grid', 'DEFAULT_FRAME', 'FRAMES', 'make_frame', 'GaitEvaluation',
-            'evaluate_gait', 'LimitCycleError', 'TransferFunction', 'limit_cycle', 'simulate_transient',
-            'net_displacement']
+__all__ = ['DRIVEN', 'JOINT_NAMES', 'SWIMMER_KINDS', 'LocalGeometry', 'Swimmer', 'make_swimmer', 'make_chain',
+           'fourier', 'ccf', 'ccf_grid', 'DEFAULT_FRAME', 'FRAMES', 'frame_error', 'make_frame', 'GaitEvaluation',
+           'evaluate_gait', 'evaluate_chain', 'drive_matrix', 'LimitCycleError', 'PassiveCycle', 'TransferFunction',
+           'TransferMatrix', 'limit_cycle', 'passive_cycle', 'passive_cycle_from_drives', 'simulate_transient',
+           'simulate_chain_transient', 'net_displacement', 'load_swimmer', 'preset_names', 'resolve_swimmer',
+           'swimmer_from_definition']

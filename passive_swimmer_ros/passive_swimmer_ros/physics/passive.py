@@ -181,7 +181,7 @@ def assemble(swimmer, drive, passive):
 def _block_balance(swimmer, drive, drive_prime, rp, kappa, D):
     """Harmonic-balance state at r_p: geometry (with derivatives), r_p', residual
     R = M_pp r_p' + kappa r_p + M_pa r_a' (..., n, P) and its block Jacobian (..., n P, n P)."""
-    a, p = list(swimmer.driven_joints), list(swimmer.passive_joints)
+    p = list(swimmer.passive_joints)
     P = len(p)
     rpp = np.einsum('jl,...lp->...jp', D, rp)
     r = assemble(swimmer, drive, rp)
