@@ -1,9 +1,11 @@
-"""Passive Purcell speed optimisation: our optimizer vs a plain SLSQP baseline, one run.
+"""Passive Purcell speed optimisation: our optimizer vs a plain SLSQP baseline, one run; then the
+four-link chain with two passive joints (joint 1 driven): one speed optimisation, order 4.
 
 Baseline: scipy SLSQP on the same objective (exact limit cycle + exact displacement), the
 same constraints, finite-difference gradients (scipy's default), started from the same
 sinusoid seed.  Reference: best of a multistart of our optimizer from random seeds; the
-default optimizer's result must be within 0.5 % of it.  Goal (issue 3): <= 5 s wall.
+default optimizer's result must be within 0.5 % of it.  Goal (issue 3): <= 5 s wall; four-link
+speed optimisation (issue 9): <= 10 s wall.
 Run: ./run env python bench/bench_optimizer.py
 """
 import os
@@ -15,8 +17,7 @@ from scipy.optimize import minimize
 
 from passive_swimmer_ros.optimize import corner_period, optimize_gait
 from passive_swimmer_ros.optimize.optimizer import _passive_seeds
-from passive_swimmer_ros.optimize.problem import PassiveProblem
-from passive_swimmer_ros.physics import fourier, make_swimmer
+from passive_swimmer_ros.physics import fourier, make_chain, make_swimmer
 from passive_swimmer_ros.physics.frames import make_frame
 from passive_swimmer_ros.physics.gait import evaluate_samples
 from passive_swimmer_ros.physics.passive import LimitCycleError, limit_cycle
@@ -108,10 +109,21 @@ def main():
     t0 = time.perf_counter()
     ref = optimize_gait(sw, 'speed', seeds=seeds)
     vr = max(ref.evaluation.speed, v)
-    print(f'multistart reference (10 random seeds): speed {ref.evaluation.speed:.7f} in {time.perf_counter() - t0:.1f} s')
+    print(f'multistart reference (10 random seeds): speed {ref.evaluation.speed:.7f} in '
+          f'{time.perf_counter() - t0:.1f} s')
     gap = (vr - v) / vr
-    print(f'default optimum vs reference: {100 * gap:.3f} % below (goal within 0.5 %): {"OK" if gap <= 0.005 else "FAIL"}')
+    print(f'default optimum vs reference: {100 * gap:.3f} % below (goal within 0.5 %): '
+          f'{"OK" if gap <= 0.005 else "FAIL"}')
     print(f'speed-up vs baseline: {wall / min(times):.1f}x wall (single seed: {wall / t_single:.1f}x)')
+    four = make_chain(4, passive=[2, 3], stiffness=0.01)
+    times = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        r4 = optimize_gait(four, 'speed', fourier_order=4)
+        times.append(time.perf_counter() - t0)
+    print(f'four-link, joint 1 driven, joints 2-3 passive (k = 0.01), speed, order 4: wall {min(times):.2f} s '
+          f'(best of 3; goal <= 10 s), {r4.seeds} seeds, {r4.evaluations} evaluations, forward speed '
+          f'{r4.evaluation.forward_speed:.6g} BL/s, period {r4.period:.4g} s')
 
 
 if __name__ == '__main__':

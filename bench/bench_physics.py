@@ -1,8 +1,9 @@
-"""Physics core speed: A and M on a 101x101 grid; one passive `evaluate`.
+"""Physics core speed: A and M on a 101x101 grid; one passive `evaluate`; four-link chains.
 
 Prints figures (run: ./run env python bench/bench_physics.py).  Goals (issue 2):
 >= 1e5 shapes/s for A and M; <= 20 ms for one passive evaluate (limit cycle + exact
-displacement + energy).
+displacement + energy); issue 9: three-link evaluate 2 ms at 64 waypoints, four-link with two
+passive joints <= 15 ms per evaluate, A and M for 1e5 four-link shapes >= 2e5 shapes/s.
 """
 import os
 import time
@@ -10,7 +11,7 @@ import time
 import passive_swimmer_ros  # noqa: F401  (single-threaded BLAS before numpy)
 import numpy as np
 
-from passive_swimmer_ros.physics import evaluate_gait, make_swimmer
+from passive_swimmer_ros.physics import evaluate_chain, evaluate_gait, make_chain, make_swimmer
 
 
 def best_of(fn, repeat=7, number=5):
@@ -38,7 +39,18 @@ def main():
         sw = make_swimmer(kind)
         for n in (64, 128):
             best, med = best_of(lambda: evaluate_gait(sw, c, T, waypoints=n), repeat=9, number=3)
-            print(f'{kind:8s} passive evaluate, {n:3d} waypoints: {best * 1e3:6.2f} ms (median {med * 1e3:6.2f} ms; goal <= 20 ms)')
+            print(f'{kind:8s} passive evaluate, {n:3d} waypoints: {best * 1e3:6.2f} ms (median {med * 1e3:6.2f} ms; '
+                  f'goal <= 20 ms)')
+    four = make_chain(4, passive=[2, 3], stiffness=0.01)
+    r4 = np.random.default_rng(0).uniform(-2, 2, (100000, 3))
+    best, med = best_of(lambda: four.local(r4), repeat=5, number=1)
+    print(f'four-link A and M, 1e5 shapes:   {best * 1e3:7.2f} ms  -> {1e5 / best:,.0f} shapes/s (median '
+          f'{1e5 / med:,.0f}; goal >= 200,000)')
+    for n in (64, 128):
+        best, med = best_of(lambda: evaluate_chain(four, {1: [0, 0.3, 1.2, 0.1, 0.2]}, 4.0, waypoints=n),
+                            repeat=9, number=3)
+        print(f'four-link (2 passive joints) evaluate, {n:3d} waypoints: {best * 1e3:6.2f} ms (median '
+              f'{med * 1e3:6.2f} ms; goal <= 15 ms)')
 
 
 if __name__ == '__main__':
