@@ -160,7 +160,6 @@ def _plot_sweeps(out, path):
         ax.set_xticks(RATIOS)
         ax.set_xticklabels([f'{q:g}' for q in RATIOS])
         ax.minorticks_off()
-    axes[0].set_xscale('log')
     axes[0].set_xlabel('stiffness ratio k_b / k_a of the passive joints (a < b), sqrt(k_a k_b) = 0.01')
     axes[0].set_ylabel(f'optimal speed |g|/T [BL/s] (order {out["sweep_order"]})')
     axes[0].legend(fontsize=8)
@@ -212,13 +211,23 @@ def _report(out):
               '(x, y, theta) -> (-x, y, -theta), i.e. g_x = 0.  Any net speed the optimizer reports there is '
               'round-off; unequal springs break the symmetry and the speed grows from zero with |log(k3/k1)| '
               '(left sweep).',
-              '- Driving an end joint (joint 1) makes the two passive joints respond with a phase lag that '
-              'grows along the chain (a travelling bending wave, joint 2 then joint 3), which encloses area in '
-              'every shape-space projection: this is the net-motion mechanism of the Purcell swimmer, now with '
-              'two lags instead of one.',
+              '- Driving an end joint (joint 1) makes the two passive joints respond with their own lags behind '
+              'the drive (set by the two relaxation rates of M_pp(0)^-1 K), so the shape path encloses area in '
+              'the (alpha1, alpha2) and (alpha1, alpha3) projections: the Purcell mechanism with two lags.  A '
+              'softer distal spring (k3 < k2) lets the far joint swing more and is faster (left sweep); longer '
+              'outer links are faster (right sweep).  Several sweep optima sit at the lower period bound (the '
+              'fast-drive limit, red rings), so those values are the limit T -> 0, not interior optima.',
               '- The fully actuated optimum bounds what any choice of passive joints can reach in displacement '
               'per metric path length; the passive optimum pays for its single actuator with a smaller loop.', '']
     return '\n'.join(lines)
+
+
+def replot(out_dir):
+    """Figures and report again from chains.json (no optimisation)."""
+    out_dir = Path(out_dir)
+    data = json.loads((out_dir / 'chains.json').read_text())
+    _plot_sweeps(data, out_dir / 'chains_sweeps.png')
+    (out_dir / 'chains.md').write_text(_report(data))
 
 
 def main(argv=None):
