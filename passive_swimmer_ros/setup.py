@@ -31,6 +31,7 @@ setup(
         ('share/' + PACKAGE, ['package.xml']),
         ('share/' + PACKAGE + '/launch', glob('launch/*.launch.py')),
         ('share/' + PACKAGE + '/config', sorted(glob('config/*.yaml') + glob('config/*.json'))),
+        ('share/' + PACKAGE + '/config/swimmers', sorted(glob('config/swimmers/*.yaml'))),
         ('lib/' + PACKAGE, sorted(os.path.join('lib_wrappers', n) for n in EXECUTABLES)),
     ],
     install_requires=['setuptools', 'numpy', 'scipy', 'matplotlib', 'pillow', 'mcap', 'rosbags', 'PyYAML',
