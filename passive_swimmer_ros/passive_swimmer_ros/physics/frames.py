@@ -11,12 +11,12 @@ and the constraint curvature transforms covariantly, D(-A_frame)(r) = Ad_{beta(r
 * ``com-mean``: length-weighted centroid of the link centres and length-weighted mean link
   rotation, measured from the reference (r = 0) configuration (so for the T-link the constant
   pi/2 of the crossbar does not rotate the frame; for Purcell this is exactly the mean angle).
-* ``min-perturbation``: Hatton's minimum-perturbation coordinates.  On a grid over
-  [-extent, extent]^2, beta_theta minimises the integral of |A_theta - grad beta_theta|^2
-  (a Neumann Poisson problem solved as sparse least squares on grid edges, A evaluated
-  exactly at edge midpoints); then with the rotation applied, beta_x, beta_y minimise the
-  same for the rotated translational rows.  beta(0) = 0.  beta is interpolated with bicubic
-  splines; shapes outside the grid raise ValueError.
+* ``min-perturbation``: Hatton's minimum-perturbation coordinates, the coupled least-squares
+  solve of physics/min_perturbation.py on a grid over [-extent, extent]^2: beta_theta minimises
+  the integral of |A_theta - grad beta_theta|^2, then the translation minimises that of the
+  rotated translational rows INCLUDING the term J b (A_theta - grad beta_theta) from carrying
+  the origin offset b around under the residual rotation (the minimiser fixes b; beta_theta(0) = 0).
+  beta is interpolated with bicubic splines; shapes outside the grid raise ValueError.
 """
 from __future__ import annotations
 
@@ -122,65 +122,13 @@ class MinPerturbationFrame(BodyFrame):
         return beta, dbeta
 
 
-def _least_squares_potential(ax_edges, ay_edges, h, n):
-    """Nodal phi on an n x n grid minimising sum over edges of (dphi/h - a_edge)^2, phi(centre)=0."""
-    import scipy.sparse as sp
-    import scipy.sparse.linalg as spla
-    idx = np.arange(n * n).reshape(n, n)  # idx[i, j]: i along alpha1, j along alpha2
-    # edges along alpha1: (i, j) -> (i+1, j)
-    e1a, e1b = idx[:-1, :].ravel(), idx[1:, :].ravel()
-    e2a, e2b = idx[:, :-1].ravel(), idx[:, 1:].ravel()
-    m1, m2 = e1a.size, e2a.size
-    r_idx = np.concatenate([np.arange(m1), np.arange(m1), m1 + np.arange(m2), m1 + np.arange(m2)])
-    c_idx = np.concatenate([e1b, e1a, e2b, e2a])
-    vals = np.concatenate([np.ones(m1), -np.ones(m1), np.ones(m2), -np.ones(m2)]) / h
-    G = sp.csr_matrix((vals, (r_idx, c_idx)), shape=(m1 + m2, n * n))
-    centre = idx[n // 2, n // 2]
-    keep = np.setdiff1d(np.arange(n * n), [centre])
-    Gk = G[:, keep]
-    L = (Gk.T @ Gk).tocsc()
-    out = []
-    solve = spla.factorized(L)
-    for ax, ay in zip(ax_edges, ay_edges):
-        b = Gk.T @ np.concatenate([ax.ravel(), ay.ravel()])
-        phi = np.zeros(n * n)
-        phi[keep] = solve(b)
-        out.append(phi.reshape(n, n))
-    return out
-
-
 @lru_cache(maxsize=16)
 def _min_perturbation_splines(swimmer, extent, points):
+    """Bicubic splines of the coupled minimum-perturbation offset (physics/min_perturbation.py)."""
     from scipy.interpolate import RectBivariateSpline
-    n = points
-    if n % 2 == 0:
-        raise ValueError('min-perturbation grid needs an odd number of points (centre node at r=0)')
-    g = np.linspace(-extent, extent, n)
-    h = g[1] - g[0]
-    mid = 0.5 * (g[:-1] + g[1:])
-    # edge midpoints: along alpha1 (mid, g), along alpha2 (g, mid)
-    r1 = np.stack(np.meshgrid(mid, g, indexing='ij'), axis=-1)
-    r2 = np.stack(np.meshgrid(g, mid, indexing='ij'), axis=-1)
-    A1 = swimmer.connection(r1)  # (n-1, n, 3, 2), column 0 = d/d alpha1
-    A2 = swimmer.connection(r2)
-    # 1) rotation: grad beta_theta ~ A_theta
-    (bth,) = _least_squares_potential([A1[..., 2, 0]], [A2[..., 2, 1]], h, n)
-    spl_th = RectBivariateSpline(g, g, bth, kx=3, ky=3)
-    # 2) translation of the rotated connection: A' rows xy = R(-beta_theta) A_xy
-    def rotated(rr, A, col):
-        th = spl_th.ev(rr[..., 0].ravel(), rr[..., 1].ravel()).reshape(rr.shape[:-1])
-        c, s = np.cos(th), np.sin(th)
-        ax, ay = A[..., 0, col], A[..., 1, col]
-        return c * ax + s * ay, -s * ax + c * ay
-    x1, y1 = rotated(r1, A1, 0)
-    x2, y2 = rotated(r2, A2, 1)
-    bx_r, by_r = _least_squares_potential([x1, y1], [x2, y2], h, n)
-    # beta = Rot(beta_theta) * Trans(bx_r, by_r): translation expressed in the middle frame
-    c, s = np.cos(bth), np.sin(bth)
-    bx = c * bx_r - s * by_r
-    by = s * bx_r + c * by_r
-    splines = tuple(RectBivariateSpline(g, g, b, kx=3, ky=3) for b in (bx, by, bth))
-    return g, splines
+    from .min_perturbation import solve
+    g, beta = solve(swimmer, extent, points)
+    return g, tuple(RectBivariateSpline(g, g, beta[..., c], kx=3, ky=3) for c in range(3))
 
 
 _FRAME_CLASSES = {'middle': BodyFrame, 'com-mean': ComMeanFrame, 'min-perturbation': MinPerturbationFrame}
