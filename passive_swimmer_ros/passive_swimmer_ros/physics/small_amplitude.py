@@ -1,0 +1,69 @@
+"""Small-amplitude (constant-CCF, Passov et al.) prediction of a passive gait's displacement.
+
+For a small gait the curvature is nearly constant over the enclosed region, so the net
+displacement per cycle is  g ~ D(-A)(0) * (signed area of the loop),  with the loop the
+*linear* steady-state response: alpha2 = H(i w_k) alpha1 per harmonic (SPEC 1's transfer
+function).  For alpha_j = sum_k a_jk cos(2 pi k t/T) + b_jk sin(2 pi k t/T) the signed
+(counter-clockwise positive) area is exactly
+
+    oint alpha1 d alpha2 = pi sum_k k (a_1k b_2k - b_1k a_2k).
+
+D(-A)(0) in a frame is Ad_{beta(0)^-1} D(-A)_middle(0) (covariance).  The relative error of
+the prediction against the exact displacement is O(amplitude^2) for a drive whose sign flip is
+a time shift (e.g. a sinusoid; tested).  This is a different model from ``evaluate --linear``,
+which uses the same linear alpha2 but reconstructs the displacement exactly along it.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import fourier
+from .ccf import ccf
+from .frames import DEFAULT_FRAME
+from .passive import TransferFunction
+
+
+def loop_area(alpha1_coefficients, alpha2_coefficients) -> float:
+    """Signed area oint alpha1 d alpha2 of a closed Fourier loop (counter-clockwise > 0)."""
+    c1 = fourier.validate_coefficients(alpha1_coefficients, 'alpha1')
+    c2 = fourier.validate_coefficients(alpha2_coefficients, 'alpha2')
+    n = min(fourier.order_of(c1), fourier.order_of(c2))
+    k = np.arange(1, n + 1)
+    a1, b1 = c1[1:2 * n + 1:2], c1[2:2 * n + 2:2]
+    a2, b2 = c2[1:2 * n + 1:2], c2[2:2 * n + 2:2]
+    return float(np.pi * np.sum(k * (a1 * b2 - b1 * a2)))
+
+
+@dataclass(frozen=True)
+class SmallAmplitudePrediction:
+    period: float
+    frame: str
+    alpha1_coefficients: np.ndarray
+    alpha2_coefficients: np.ndarray   # linear steady-state response
+    signed_area: float
+    ccf_at_origin: np.ndarray         # D(-A)(0) (x, y, theta) in `frame`
+    displacement: np.ndarray          # D(-A)(0) * signed_area
+
+    def to_dict(self) -> dict:
+        return {'alpha2_model': 'small-amplitude', 'period': self.period, 'frame': self.frame,
+                'alpha1_coefficients': self.alpha1_coefficients.tolist(),
+                'alpha2_coefficients': self.alpha2_coefficients.tolist(),
+                'signed_area': self.signed_area, 'ccf_at_origin': self.ccf_at_origin.tolist(),
+                'displacement': self.displacement.tolist(),
+                'forward_speed': float(self.displacement[0] / self.period)}
+
+
+def small_amplitude_prediction(swimmer, alpha1_coefficients, period, frame=DEFAULT_FRAME) -> SmallAmplitudePrediction:
+    """Constant-CCF prediction of the passive gait driven by alpha1 (c0, c1, s1, ...) at period T."""
+    T = float(period)
+    if not np.isfinite(T) or T <= 0:
+        raise ValueError(f'period must be > 0 (got {period!r})')
+    c1 = fourier.validate_coefficients(alpha1_coefficients, 'alpha1')
+    c2 = TransferFunction.of(swimmer).steady_state(c1, T)
+    area = loop_area(c1, c2)
+    D0 = np.asarray(ccf(swimmer, np.zeros(2), frame), float)
+    name = frame if isinstance(frame, str) else frame.name
+    return SmallAmplitudePrediction(period=T, frame=name, alpha1_coefficients=c1, alpha2_coefficients=c2,
+                                    signed_area=area, ccf_at_origin=D0, displacement=D0 * area)
