@@ -156,6 +156,15 @@ def _feasible(problem, x, tol=1e-6):
 
 
 def _passive_seeds(swimmer, order, joint_limit, objective):
+    """Start drives (coefficients, period) for the passive problem.
+
+    Both swimmers are mirror symmetric ((alpha1, alpha2) -> (-alpha1, -alpha2) maps gaits to
+    gaits of the same speed and efficiency), so a drive and its negative are one seed.  A
+    half-wave symmetric drive (odd harmonics only, e.g. a sinusoid) is a critical point in every
+    symmetry-breaking direction (mean, even harmonics), so besides sinusoids at a spread of
+    periods the seeds include biased drives with a second harmonic (one sign suffices); the
+    multistart also breaks the symmetry of symmetric results (_symmetry_broken).
+    """
     Tc = corner_period(swimmer)
     amp = 0.85 * joint_limit / max(1.0, 1.0 / abs(TransferFunction.of(swimmer).C_eq))
     seeds = []
@@ -169,23 +178,66 @@ def _passive_seeds(swimmer, order, joint_limit, objective):
         c[2] = 0.8 * amp
         c[4] = 0.15 * amp
         seeds.append((c, Tc))
+        # biased, second-harmonic drives: off the mirror-symmetric subspace
+        for f in ((1.0,) if objective == 'speed' else (4.0, 12.0)):
+            for k2 in (3, 4):
+                c = np.zeros(2 * order + 1)
+                c[0] = 0.2 * joint_limit
+                c[2] = 0.65 * amp
+                c[k2] = 0.2 * amp
+                seeds.append((c, f * Tc))
     return seeds
 
 
+SYMMETRY_TOLERANCE = 1e-3   # relative size of the mean and even harmonics below which a drive is half-wave symmetric
+
+
+def _symmetry_broken(c, joint_limit):
+    """Perturbations of a half-wave symmetric drive along the symmetry-breaking directions
+    (mean and second harmonic), scaled to stay inside the joint limit; [] if c is not symmetric."""
+    c = np.asarray(c, float)
+    order = (c.size - 1) // 2
+    even = np.concatenate([[c[0]], *[c[2 * k - 1:2 * k + 1] for k in range(2, order + 1, 2)]])
+    if order < 2 or np.linalg.norm(even) > SYMMETRY_TOLERANCE * max(np.linalg.norm(c), 1e-300):
+        return []
+    out = []
+    delta = 0.15 * joint_limit
+    for k2 in (3, 4):
+        p = c.copy()
+        p[0] += delta
+        p[k2] += 0.5 * delta
+        peak = np.abs(fourier.sample(p, 8 * order + 16)[0]).max()
+        if peak > 0.98 * joint_limit:
+            p *= 0.98 * joint_limit / peak
+        out.append(p)
+    return out
+
+
 def _multistart(problem, seeds, bounds, max_iterations, progress, should_stop, label, iters, ftol=1e-10):
-    """Run SLSQP from every seed, then polish the best feasible result once more."""
+    """Run SLSQP from every seed; restart from symmetry-broken copies of a half-wave symmetric
+    result (SLSQP cannot leave the symmetric subspace: the gradient has no component out of it);
+    then polish the best feasible result once more."""
     best, best_f, failures = None, -np.inf, []
-    for i, (c, T) in enumerate(seeds):
-        x0 = problem.pack(c, np.clip(T, np.exp(bounds[-1][0]), np.exp(bounds[-1][1])))
-        res, it = _run_slsqp(problem, x0, bounds, max_iterations, progress, should_stop,
-                             f'{label} seed {i + 1}/{len(seeds)}', iters, ftol=ftol)
+
+    def run(x0, name):
+        nonlocal best, best_f, iters
+        res, it = _run_slsqp(problem, x0, bounds, max_iterations, progress, should_stop, f'{label} {name}',
+                             iters, ftol=ftol)
         iters += it
         if _feasible(problem, res.x):
             f = problem.evaluate(res.x)['f']
             if f > best_f:
                 best, best_f = res.x, f
-        else:
-            failures.append(f'seed {i + 1}: {res.message}')
+            return res.x
+        failures.append(f'{name}: {res.message}')
+        return None
+
+    for i, (c, T) in enumerate(seeds):
+        run(problem.pack(c, np.clip(T, np.exp(bounds[-1][0]), np.exp(bounds[-1][1]))), f'seed {i + 1}/{len(seeds)}')
+    if best is not None and isinstance(problem, PassiveProblem):
+        c, T = problem.unpack(best)
+        for j, p in enumerate(_symmetry_broken(c, problem.joint_limit)):
+            run(problem.pack(p, T), f'symmetry-broken restart {j + 1}')
     if best is not None and len(seeds) > 1:
         res, it = _run_slsqp(problem, best, bounds, max_iterations, progress, should_stop,
                              f'{label} polish', iters, ftol=ftol)
