@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import minimize
 
+from ..parameters import MAX_FOURIER_ORDER
 from ..physics import fourier
 from ..physics.frames import DEFAULT_FRAME, check_frame
 from ..physics.gait import GaitEvaluation, evaluate_gait
@@ -79,8 +80,8 @@ class OptimizationResult:
 def _validate(objective, fourier_order, joint_limit, waypoints, max_iterations):
     if objective not in OBJECTIVES:
         raise ValueError(f"objective must be one of {', '.join(OBJECTIVES)} (got {objective!r})")
-    if not (1 <= int(fourier_order) <= 8):
-        raise ValueError(f'fourier_order must be in 1..8 (got {fourier_order})')
+    if not (1 <= int(fourier_order) <= MAX_FOURIER_ORDER):
+        raise ValueError(f'fourier_order must be in 1..{MAX_FOURIER_ORDER} (got {fourier_order})')
     if not (0 < float(joint_limit) <= np.pi):
         raise ValueError(f'joint_limit must be in (0, pi] rad (got {joint_limit})')
     if not (16 <= int(waypoints) <= 1024):

@@ -1,0 +1,227 @@
+"""Speed-efficiency Pareto front: maximum efficiency subject to speed >= v.
+
+Passive swimmer: for speeds v from a small fraction of the speed optimum v* up to v*, maximise
+|g_xy| / E over (drive coefficients, log T) subject to |g_xy| / T >= v, the joint limits and
+zero net rotation (the optimizer's constraints), by SLSQP on PassiveProblem's exact value and
+gradient.  The continuation starts at the speed optimum (where the constraint leaves only that
+gait) and walks down in v, each point warm-started from the previous one; the fastest point is
+the speed optimum itself.  Passive efficiency has no finite optimum: as v -> 0 the front rises
+towards the quasi-static supremum (efficiency_limit.efficiency_supremum).
+
+Fully actuated swimmer: for any closed shape path of metric length s giving displacement g,
+executed in time T, E >= s^2 / T (Cauchy-Schwarz, equality at constant power), so at speed
+v = g / T the efficiency is at most g T / s^2 = (g / s)^2 / v, attained by the soap-bubble
+optimum (max g / s) paced at constant power: the fully actuated front is (g/s)*^2 / v, with
+period g* / v -- no joint limit depends on the pacing.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import minimize
+
+from ..physics.frames import DEFAULT_FRAME
+from .optimizer import EFFICIENCY_MAX_CAP, corner_period, optimize_gait
+from .problem import PassiveProblem
+
+DEFAULT_POINTS = 8
+MAX_POINTS = 40
+SLOWEST_FRACTION = 0.05   # slowest front point, as a fraction of the speed optimum
+
+
+def _speed_efficiency(o):
+    g, dg, T, E = o['g'], o['dg'], o['T'], o['E']
+    gx = np.hypot(g[0], g[1])
+    dgx = (g[0] * dg[:, 0] + g[1] * dg[:, 1]) / max(gx, 1e-300)
+    v = gx / T
+    dv = dgx / T
+    dv[-1] -= v
+    return v, dv, gx / E
+
+
+def _max_efficiency_at_speed(problem, x0, v_min, bounds, max_iterations):
+    f_scale = 1.0 / max(abs(problem.evaluate(x0)['f']), 1e-300) if problem.evaluate(x0)['ok'] else 1.0
+
+    def ev(x):
+        return problem.evaluate(x)
+
+    def fun(x):
+        o = ev(x)
+        return -o['f'] * f_scale if o['ok'] else 1e3
+
+    def jac(x):
+        o = ev(x)
+        return -o['df'] * f_scale if o['ok'] else np.zeros_like(x)
+
+    def speed(x):
+        o = ev(x)
+        return np.array([_speed_efficiency(o)[0] / v_min - 1.0 if o['ok'] else -1.0])
+
+    def speed_jac(x):
+        o = ev(x)
+        return (_speed_efficiency(o)[1] / v_min)[None, :] if o['ok'] else np.zeros((1, x.size))
+
+    def cons(x):
+        o = ev(x)
+        return o['cons'] if o['ok'] else -np.ones(problem.constraint_count)
+
+    def cons_jac(x):
+        o = ev(x)
+        return o['cons_jac'] if o['ok'] else np.zeros((problem.constraint_count, x.size))
+
+    def rot(x):
+        o = ev(x)
+        return np.array([o['g'][2] / max(abs(o['g'][0]), 1e-12) if o['ok'] else 1.0])
+
+    def rot_jac(x):
+        o = ev(x)
+        if not o['ok']:
+            return np.zeros((1, x.size))
+        gx = o['g'][0]
+        return ((o['dg'][:, 2] * gx - o['g'][2] * o['dg'][:, 0]) / (gx * abs(gx)))[None, :]
+
+    constraints = [{'type': 'ineq', 'fun': cons, 'jac': cons_jac}, {'type': 'ineq', 'fun': speed, 'jac': speed_jac},
+                   {'type': 'eq', 'fun': rot, 'jac': rot_jac}]
+    res = minimize(fun, x0, jac=jac, method='SLSQP', bounds=bounds, constraints=constraints,
+                   options={'maxiter': int(max_iterations), 'ftol': 1e-10})
+    x = res.x
+    o = ev(x)
+    ok = (o['ok'] and np.min(o['cons']) >= -1e-6 and speed(x)[0] >= -1e-6
+          and abs(o['g'][2]) <= 1e-6 + 1e-3 * abs(o['g'][0]))
+    return x, ok, res
+
+
+def pareto_front(swimmer, points=DEFAULT_POINTS, fourier_order=4, joint_limit=2.0, frame=DEFAULT_FRAME,
+                 waypoints=100, max_iterations=200, speed_optimum=None, fully_actuated=None, progress=None) -> dict:
+    """The passive and fully actuated fronts, from the slowest point to the passive speed optimum.
+
+    speed_optimum / fully_actuated: optional OptimizationResults already computed (saves time).
+    """
+    n = int(points)
+    if not (2 <= n <= MAX_POINTS):
+        raise ValueError(f'points must be in 2..{MAX_POINTS} (got {points})')
+    res_v = speed_optimum or optimize_gait(swimmer, 'speed', fourier_order=fourier_order, joint_limit=joint_limit,
+                                           frame=frame, waypoints=waypoints, max_iterations=max_iterations)
+    if not res_v.success:
+        raise RuntimeError(f'speed optimum failed: {res_v.message}')
+    res_fa = fully_actuated or optimize_gait(swimmer, 'fully-actuated', fourier_order=fourier_order,
+                                             joint_limit=joint_limit, frame=frame, waypoints=waypoints,
+                                             max_iterations=max_iterations)
+    if not res_fa.success:
+        raise RuntimeError(f'fully actuated optimum failed: {res_fa.message}')
+    problem = PassiveProblem(swimmer, 'efficiency', fourier_order=fourier_order, waypoints=waypoints, frame=frame,
+                             joint_limit=joint_limit)
+    Tc = corner_period(swimmer)
+    m = 2 * int(fourier_order) + 1
+    bounds = [(-joint_limit, joint_limit)] * m + [(np.log(Tc / 50), np.log(EFFICIENCY_MAX_CAP * Tc))]
+    x = problem.pack(res_v.alpha1_coefficients, res_v.period)
+    o = problem.evaluate(x)
+    v_star, _, eta_star = _speed_efficiency(o)
+    speeds = v_star * np.geomspace(SLOWEST_FRACTION, 1.0, n)[::-1]
+    front = [{'speed': float(v_star), 'efficiency': float(eta_star), 'period': float(res_v.period),
+              'alpha1_coefficients': res_v.alpha1_coefficients.tolist(), 'speed_optimum': True}]
+    failures = []
+    for v in speeds[1:]:
+        x_new, ok, res = _max_efficiency_at_speed(problem, x, v, bounds, max_iterations)
+        if not ok:
+            failures.append(f'v = {v:.4g}: {res.message}')
+            continue
+        x = x_new
+        c, T = problem.unpack(x)
+        vv, _, eta = _speed_efficiency(problem.evaluate(x))
+        front.append({'speed': float(vv), 'efficiency': float(eta), 'period': float(T),
+                      'alpha1_coefficients': c.tolist(), 'speed_optimum': False})
+        if progress is not None:
+            progress(f'{swimmer.kind}: v >= {v:.4g}: efficiency {eta:.5g} at T = {T:.4g} s')
+    front.reverse()
+    ev_fa = res_fa.evaluation      # constant-power execution of the soap-bubble optimum
+    g_star = float(np.hypot(*ev_fa.displacement[:2]))
+    g_fa = g_star / ev_fa.path_length
+    fa_front = [{'speed': p['speed'], 'efficiency': g_fa ** 2 / p['speed'], 'period': g_star / p['speed'],
+                 'alpha1_coefficients': res_fa.alpha1_coefficients.tolist(),
+                 'alpha2_coefficients': res_fa.alpha2_coefficients.tolist()} for p in front]
+    return {'swimmer': swimmer.kind, 'stiffness': swimmer.stiffness, 'frame': problem.frame.name,
+            'fourier_order': int(fourier_order), 'joint_limit': float(joint_limit),
+            'efficiency_definition': '|g_xy| / E (translation per cycle over energy per cycle; zero net rotation)',
+            'front': front, 'fully_actuated_front': fa_front, 'fully_actuated_g_over_s': g_fa,
+            'speed_optimum': {'speed': float(v_star), 'efficiency': float(eta_star), 'period': float(res_v.period)},
+            'failures': failures}
+
+
+def plot_fronts(results, path, dpi=130):
+    """PNG: efficiency against speed, passive (line + points) vs fully actuated, one panel per swimmer."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    names = {'purcell': 'Purcell', 'tlink': 'T-link'}
+    fig, axes = plt.subplots(1, len(results), figsize=(5.2 * len(results), 4.2), squeeze=False)
+    for ax, d in zip(axes[0], results):
+        v = np.array([p['speed'] for p in d['front']])
+        e = np.array([p['efficiency'] for p in d['front']])
+        vf = np.array([p['speed'] for p in d['fully_actuated_front']])
+        ef = np.array([p['efficiency'] for p in d['fully_actuated_front']])
+        ax.loglog(vf, ef, 'k--', label='fully actuated, (g/s)$^2$/v')
+        ax.loglog(v, e, 'o-', color='#d62728', label='passive (max efficiency at speed $\\geq$ v)')
+        ax.loglog([v[-1]], [e[-1]], '*', ms=14, color='#d62728', label='passive speed optimum')
+        sup = d.get('efficiency_supremum')
+        if sup:
+            ax.axhline(sup, color='#d62728', lw=0.8, ls=':', label=f'passive supremum (v $\\to$ 0) {sup:.4g}')
+        ax.set_xlabel('speed |g$_{xy}$|/T [body lengths/s]')
+        ax.set_ylabel('efficiency |g$_{xy}$|/E')
+        ax.set_title(f"{names.get(d['swimmer'], d['swimmer'])} (k = {d['stiffness']:g}, order {d['fourier_order']})")
+        ax.grid(True, which='both', alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    import os
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path
+
+
+def _cmd_pareto(args):
+    import json
+    import sys
+
+    from ..physics import make_swimmer
+    from .efficiency_limit import efficiency_supremum
+    kinds = ('purcell', 'tlink') if args.swimmer == 'both' else (args.swimmer,)
+    out = []
+    say = (lambda msg: print(msg, file=sys.stderr)) if not args.quiet else None
+    for kind in kinds:
+        sw = make_swimmer(kind, stiffness=args.stiffness)
+        try:
+            d = pareto_front(sw, args.points, fourier_order=args.fourier_order, joint_limit=args.joint_limit,
+                             progress=say)
+        except RuntimeError as exc:
+            print(f'passive-swimmer pareto: {exc}', file=sys.stderr)
+            return 1
+        d['efficiency_supremum'] = efficiency_supremum(sw, args.joint_limit)['efficiency_supremum']
+        out.append(d)
+    if args.png:
+        plot_fronts(out, args.png)
+    if args.json:
+        print(json.dumps(out[0] if len(out) == 1 else {'swimmers': out}, indent=2))
+    else:
+        for d in out:
+            print(f"{d['swimmer']}: speed  efficiency(passive)  efficiency(fully actuated)  period(passive)")
+            for p, q in zip(d['front'], d['fully_actuated_front']):
+                print(f"  {p['speed']:.5g}  {p['efficiency']:.5g}  {q['efficiency']:.5g}  {p['period']:.4g}")
+    return 0
+
+
+def register(subparsers):
+    """Add `pareto` to the package CLI's subparsers."""
+    p = subparsers.add_parser('pareto', help='speed-efficiency Pareto front, passive vs fully actuated',
+                              description='Maximum efficiency subject to speed >= v, from the slowest point to the '
+                                          'passive speed optimum, for the passive and the fully actuated swimmer.')
+    p.add_argument('--swimmer', default='purcell', choices=('purcell', 'tlink', 'both'))
+    p.add_argument('--points', type=int, default=DEFAULT_POINTS, help=f'front points, 2..{MAX_POINTS} '
+                                                                       f'(default {DEFAULT_POINTS})')
+    p.add_argument('--stiffness', type=float, default=0.01)
+    p.add_argument('--fourier-order', type=int, default=4)
+    p.add_argument('--joint-limit', type=float, default=2.0)
+    p.add_argument('--png', help='write the front as a PNG here')
+    p.add_argument('--quiet', action='store_true', help='no progress on stderr')
+    p.add_argument('--json', action='store_true')
+    p.set_defaults(func=_cmd_pareto)
+    return subparsers
