@@ -193,3 +193,26 @@ def test_options_validation():
         StudyOptions(fourier_order=0).validated()
     with pytest.raises(ValueError, match='joint-limit'):
         StudyOptions(joint_limit=5).validated()
+
+
+def test_gait_point_reports_the_min_perturbation_ccf_integral_beside_the_exact_displacement():
+    """The CCF integral in the coupled min-perturbation frame approximates that frame's exact
+    displacement, and better than the middle frame's does (small T-link loop)."""
+    from passive_swimmer_ros.analysis.comparisons import gait_point
+    from passive_swimmer_ros.physics import make_swimmer
+    sw = make_swimmer('tlink')
+    p = gait_point(sw, [0.0, 0.2, 0.9, 0.0, 0.0], 3.6)
+    err_mp = abs(p['ccf_integral_min_perturbation_x'] / p['g_x_min_perturbation'] - 1)
+    m = gait_point(sw, [0.0, 0.2, 0.9, 0.0, 0.0], 3.6, frame='middle')
+    assert err_mp < 0.05
+    assert err_mp < abs(m['ccf_integral_x'] / m['g_x'] - 1)
+
+
+def test_stiffness_frequency_is_a_line_through_the_origin():
+    from passive_swimmer_ros.analysis.comparisons import stiffness_frequency
+    from passive_swimmer_ros.physics import make_swimmer
+    r = stiffness_frequency(make_swimmer('purcell'), [0.0, 0.0, 1.5], 4.6, stiffnesses=(0.005, 0.01, 0.03))
+    k = np.array([row['stiffness'] for row in r['rows']])
+    f = np.array([row['optimal_frequency'] for row in r['rows']])
+    assert r['max_relative_deviation_from_line'] < 1e-4
+    np.testing.assert_allclose(f / k, f[0] / k[0], rtol=1e-4)

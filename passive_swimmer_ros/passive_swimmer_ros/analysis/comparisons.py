@@ -147,8 +147,22 @@ def constant_ccf_value(swimmer) -> float:
     return float(ccf(swimmer, np.zeros(2), 'middle')[0])
 
 
+def _min_perturbation_pair(swimmer, ev):
+    """Exact x displacement and CCF-integral prediction in the (coupled) minimum-perturbation frame;
+    NaN when the gait leaves the frame's grid."""
+    from ..physics.frames import MinPerturbationFrame
+    from ..physics.reconstruction import conjugate
+    frame = MinPerturbationFrame(swimmer)
+    try:
+        g = conjugate(ev.displacement_middle, frame.offset(ev.r[0])[0])
+        return float(g[0]), float(ccf_integral(swimmer, ev.r, frame)[0])
+    except ValueError:
+        return float('nan'), float('nan')
+
+
 def gait_point(swimmer, alpha1_coefficients, period, frame='com-mean', waypoints=128, alpha2_coefficients=None):
-    """Exact figures of one gait and the two CCF predictions of its x displacement (signed)."""
+    """Exact figures of one gait and the CCF predictions of its x displacement (signed); the CCF
+    integral also in the minimum-perturbation frame, beside that frame's exact displacement."""
     T = float(period)
     try:
         ev = evaluate_gait(swimmer, alpha1_coefficients, T, alpha2_coefficients=alpha2_coefficients,
@@ -157,12 +171,15 @@ def gait_point(swimmer, alpha1_coefficients, period, frame='com-mean', waypoints
         nan = float('nan')
         return {'period': T, 'frequency': 1 / T, 'g_x': nan, 'g_theta': nan, 'energy': nan,
                 'average_power': nan, 'path_length': nan, 'area': nan, 'ccf_integral_x': nan,
-                'constant_ccf_x': nan, 'max_abs_alpha1': nan, 'max_abs_alpha2': nan, 'error': str(exc)}
+                'constant_ccf_x': nan, 'max_abs_alpha1': nan, 'max_abs_alpha2': nan,
+                'g_x_min_perturbation': nan, 'ccf_integral_min_perturbation_x': nan, 'error': str(exc)}
     area = signed_area(ev.r)
+    g_mp, ccf_mp = _min_perturbation_pair(swimmer, ev)
     return {'period': T, 'frequency': 1 / T, 'g_x': float(ev.displacement[0]), 'g_theta': float(ev.displacement[2]),
             'energy': ev.energy, 'average_power': ev.average_power, 'path_length': ev.path_length,
             'area': area, 'ccf_integral_x': float(ccf_integral(swimmer, ev.r, frame)[0]),
             'constant_ccf_x': area * constant_ccf_value(swimmer),
+            'g_x_min_perturbation': g_mp, 'ccf_integral_min_perturbation_x': ccf_mp,
             'max_abs_alpha1': float(ev.max_abs_alpha[0]), 'max_abs_alpha2': float(ev.max_abs_alpha[1])}
 
 
@@ -170,7 +187,8 @@ def _series(points, direction, variable):
     """Columns of a sweep plus forward speeds / efficiencies of exact and predicted displacements."""
     cols = {key: np.array([p[key] for p in points], float)
             for key in ('period', 'frequency', 'g_x', 'energy', 'average_power', 'area', 'ccf_integral_x',
-                        'constant_ccf_x', 'max_abs_alpha1', 'max_abs_alpha2')}
+                        'constant_ccf_x', 'max_abs_alpha1', 'max_abs_alpha2', 'g_x_min_perturbation',
+                        'ccf_integral_min_perturbation_x')}
     out = {'variable': variable, 'direction': int(direction)}
     T, E = cols['period'], cols['energy']
     for name, key in (('exact', 'g_x'), ('ccf_integral', 'ccf_integral_x'), ('constant_ccf', 'constant_ccf_x')):
@@ -180,6 +198,14 @@ def _series(points, direction, variable):
         if name != 'exact':
             with np.errstate(divide='ignore', invalid='ignore'):
                 out[f'relative_error_{name}'] = (cols[key] / cols['g_x'] - 1).tolist()
+    g_mp = cols['g_x_min_perturbation']
+    sgn = np.sign(g_mp * cols['g_x'])          # the min-perturbation frame's x axis is rotated slightly
+    pred_mp = direction * sgn * cols['ccf_integral_min_perturbation_x']
+    out['speed_ccf_integral_min_perturbation'] = (pred_mp / T).tolist()
+    out['efficiency_ccf_integral_min_perturbation'] = (pred_mp / E).tolist()
+    with np.errstate(divide='ignore', invalid='ignore'):
+        rel = cols['ccf_integral_min_perturbation_x'] / g_mp - 1
+        out['relative_error_ccf_integral_min_perturbation'] = rel.tolist()
     for key, v in cols.items():
         out[key] = v.tolist()
     failures = [p['error'] for p in points if 'error' in p]
@@ -598,6 +624,8 @@ def analyze_swimmer(study: Study, kind: str, sections=('tables', 'sweeps', 'freq
         out['frequency_sweeps'] = sweeps
         out['scale_sweeps'] = scales
         out['claims'] = sweep_claims(sweeps, scales)
+        out['stiffness_frequency'] = stiffness_frequency(sw, spd.alpha1_coefficients, spd.period, frame=o.frame,
+                                                         waypoints=o.evaluation_waypoints)
     if 'frequency' in sections:
         study.say(f'{kind}: Bode data and limit cycles')
         out['bode'] = bode_data(sw)
@@ -636,3 +664,40 @@ def public(d):
     if isinstance(d, np.bool_):
         return bool(d)
     return d
+
+
+# --------------------------------------------------------------------------- stiffness vs frequency
+STIFFNESSES = (0.0025, 0.005, 0.01, 0.02, 0.04)
+
+
+def stiffness_frequency(swimmer, alpha1_coefficients, reference_period, stiffnesses=STIFFNESSES, frame='com-mean',
+                        waypoints=128):
+    """Speed-optimal drive frequency against stiffness, drive shape fixed (the k = swimmer.stiffness optimum).
+
+    For each k the period is optimised (bounded scalar search on log T).  The passive dynamics depend
+    on k T only, so the optimal frequency is exactly proportional to k: a line through the origin,
+    slope 1 / (k T)* -- checked here point by point, not assumed.
+    """
+    from scipy.optimize import minimize_scalar
+    c = np.asarray(alpha1_coefficients, float)
+    k0 = swimmer.stiffness
+    rows = []
+    for k in stiffnesses:
+        sw = swimmer.with_stiffness(float(k))
+        T0 = float(reference_period) * k0 / float(k)
+
+        def neg_speed(logT):
+            ev = evaluate_gait(sw, c, float(np.exp(logT)), frame=frame, waypoints=waypoints)
+            return -np.hypot(*ev.displacement[:2]) / ev.period
+
+        res = minimize_scalar(neg_speed, bounds=(np.log(T0 / 4), np.log(T0 * 4)), method='bounded',
+                              options={'xatol': 1e-6})
+        T = float(np.exp(res.x))
+        rows.append({'stiffness': float(k), 'optimal_period': T, 'optimal_frequency': 1.0 / T, 'speed': float(-res.fun),
+                     'kappa': float(k) * T})
+    f = np.array([r['optimal_frequency'] for r in rows])
+    ks = np.array([r['stiffness'] for r in rows])
+    slope = float(np.sum(f * ks) / np.sum(ks * ks))      # least-squares line through the origin
+    return {'rows': rows, 'slope_frequency_per_stiffness': slope,
+            'max_relative_deviation_from_line': float(np.max(np.abs(f / (slope * ks) - 1))),
+            'alpha1_coefficients': c.tolist(), 'frame': frame}

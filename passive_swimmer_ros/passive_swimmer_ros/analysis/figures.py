@@ -38,8 +38,15 @@ def _sub(d):
 
 
 # --------------------------------------------------------------------------- CCF maps
-def _power_line(ax, a1, a2, power, color=PASSIVE, wmin=0.6, wmax=6.0, zorder=4):
-    """Closed gait as a LineCollection with linewidth ~ |power| (white halo underneath)."""
+def _power_line(ax, a1, a2, power, color=PASSIVE, wmin=0.6, wmax=6.0, zorder=4, data_per_point=None):
+    """Closed gait as a LineCollection with linewidth ~ |power| (white halo underneath).
+
+    data_per_point (rad per typographic point): if given, the widest stroke is capped at a
+    quarter of the loop's narrow width, so a thin loop is not drawn as a wide band."""
+    if data_per_point:
+        narrow = min(np.ptp(a1), np.ptp(a2)) / data_per_point
+        wmax = max(wmin + 0.4, min(wmax, 0.25 * narrow))
+        wmin = min(wmin, 0.5 * wmax)
     a1 = np.append(a1, a1[0])
     a2 = np.append(a2, a2[0])
     p = np.abs(np.asarray(power, float))
@@ -86,7 +93,9 @@ def figure_ccf_gaits(d, path, dpi=DPI):
         ax.plot(np.append(fa['_alpha1'], fa['_alpha1'][0]), np.append(fa['_alpha2'], fa['_alpha2'][0]),
                 color='k', lw=1.6, zorder=3)
         _arrow(ax, np.asarray(fa['_alpha1']), np.asarray(fa['_alpha2']), 'k')
-        _power_line(ax, a1, a2, o['_power_actuator'])
+        box = ax.get_position()
+        rad_per_pt = (g[-1] - g[0]) / (box.width * fig.get_figwidth() * 72)
+        _power_line(ax, a1, a2, o['_power_actuator'], data_per_point=rad_per_pt)
         span = max(np.ptp(a1), np.ptp(a2))
         if span >= 0.1 * (g[-1] - g[0]):
             pw = np.abs(np.asarray(o['_power_actuator']))
@@ -120,7 +129,7 @@ def figure_ccf_gaits(d, path, dpi=DPI):
                      transform=ins.transAxes, ha='center', va='bottom', fontsize=6.5)
     cb = fig.colorbar(im, cax=cax)
     cb.set_label(r'$D(-A)_x$, ' + d['frame'] + ' frame [body lengths / rad$^2$]')
-    handles = [Line2D([], [], color=PASSIVE, lw=4, label='passive optimum (line width ∝ |actuator power α̇₁τ₁|)'),
+    handles = [Line2D([], [], color=PASSIVE, lw=4, label='passive optimum (line width ∝ |actuator power α̇₁τ₁|,\ncapped to the loop width)'),
                Line2D([], [], color='k', lw=1.6, label='fully actuated optimum (constant power)'),
                Line2D([], [], color='0.35', lw=0.8, ls=':', label='CCF = 0'),
                Line2D([], [], color='0.4', lw=0.8, ls='--', label='joint limit')]
@@ -132,8 +141,8 @@ def figure_ccf_gaits(d, path, dpi=DPI):
 # --------------------------------------------------------------------------- power over a cycle
 def figure_power(d, path, dpi=DPI):
     fig = _figure(12.0, 7.4, dpi)
-    gs = fig.add_gridspec(2, 2, height_ratios=[1.6, 1.0], hspace=0.42, wspace=0.28,
-                          left=0.08, right=0.98, top=0.88, bottom=0.08)
+    gs = fig.add_gridspec(2, 2, height_ratios=[1.6, 1.0], hspace=0.42, wspace=0.42,
+                          left=0.08, right=0.92, top=0.88, bottom=0.08)
     et = d.get('efficiency_table', {})
     fa_rows = {r['reference']: r['rows'][2] for r in et.get('rows', [])}
     for col, (objective, label) in enumerate((('speed', '(a) passive speed optimum'),
@@ -147,9 +156,18 @@ def figure_power(d, path, dpi=DPI):
                 label=r'passive, dissipated $\dot r^T M \dot r$')
         ax.axhline(o['average_power'], color=PASSIVE, lw=0.8, ls=':', label=f"passive, mean {o['average_power']:.3g}")
         fa = fa_rows.get(f'passive {objective} optimum')
-        if fa is not None:
+        peak = max(np.max(np.abs(o['_power_actuator'])), np.max(np.abs(o['_power_dissipated'])))
+        if fa is not None and fa['average_power'] >= 0.05 * peak:
             ax.axhline(fa['average_power'], color='k', lw=1.6,
                        label=f"fully actuated, same speed: {fa['average_power']:.3g}")
+        elif fa is not None:     # would be flat at zero on the passive scale: own (right) axis
+            axr = ax.twinx()
+            axr.axhline(fa['average_power'], color='k', lw=1.6)
+            axr.set_ylim(0, 2.2 * fa['average_power'])
+            axr.set_ylabel('fully actuated power (right axis)', fontsize=8)
+            axr.ticklabel_format(axis='y', style='sci', scilimits=(-3, 3))
+            ax.plot([], [], color='k', lw=1.6,
+                    label=f"fully actuated, same speed: {fa['average_power']:.3g} (right axis)")
         ax.axhline(0, color='0.6', lw=0.6)
         ax.set_xlim(0, 1)
         ax.set_xlabel('phase t / T')
@@ -268,8 +286,25 @@ def _pred_plot(ax, x, s, key, exact_label='exact (simulation)', grey=False, log=
     plot = ax.semilogx if log else ax.plot
     plot(x, s[f'{key}_exact'], color=PASSIVE, lw=2, label=exact_label)
     plot(x, s[f'{key}_ccf_integral'], 'o', color=PASSIVE, mfc='none', ms=5, mew=1.2, label='CCF integral (enclosed area)')
+    if f'{key}_ccf_integral_min_perturbation' in s:
+        plot(x, s[f'{key}_ccf_integral_min_perturbation'], 's', color='tab:blue', mfc='none', ms=4, mew=1.0,
+             label='CCF integral, min-perturbation frame')
     plot(x, s[f'{key}_constant_ccf'], color='0.55' if grey else 'k', lw=1.4, ls='-',
          label='constant CCF (link frame, D(0) × area)')
+    _honest_ylim(ax, [s[f'{key}_exact']])
+
+
+def _honest_ylim(ax, series, min_span=0.1):
+    """Keep a y-range of at least min_span x the largest |value|, so a tiny change is not blown up."""
+    v = np.concatenate([np.asarray(a, float).ravel() for a in series])
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return
+    lo, hi = ax.get_ylim()
+    top = np.max(np.abs(v))
+    if top > 0 and hi - lo < min_span * top:
+        mid = 0.5 * (v.max() + v.min())
+        ax.set_ylim(mid - 0.5 * min_span * top, mid + 0.5 * min_span * top)
 
 
 def figure_fig12(d, path, dpi=DPI):
@@ -328,27 +363,32 @@ def figure_fig12(d, path, dpi=DPI):
     ax.set_xlabel('drive scale factor')
     ax.set_ylabel(unit_e)
     ax = axes[1, 2]
-    for name, sty, lab in (('optimal_speed_drive', '-', 'speed-optimal drive'),
-                           ('optimal_efficiency_drive', '--', 'efficiency-optimal drive')):
+    for name, sty, lab in (('optimal_speed_drive', '-', 'speed-opt. drive'),
+                           ('optimal_efficiency_drive', '--', 'eff.-opt. drive')):
         s = ss[name]
         x = np.asarray(s['scale'])
         ei = np.maximum(np.abs(np.asarray(s['relative_error_ccf_integral'], float)) * 100, 1e-9)
         ec = np.maximum(np.abs(np.asarray(s['relative_error_constant_ccf'], float)) * 100, 1e-9)
         ax.semilogy(x, ei, 'o' + sty, color=PASSIVE, mfc='none', lw=1.0, label=f'CCF integral, {lab}')
         ax.semilogy(x, ec, sty, color='k', lw=1.4, label=f'constant CCF, {lab}')
-    lo, hi = ax.get_ylim()
-    ax.set_ylim(lo / 30, hi * 3)     # room for the legend below the curves
+        if 'relative_error_ccf_integral_min_perturbation' in s:
+            em = np.abs(np.asarray(s['relative_error_ccf_integral_min_perturbation'], float)) * 100
+            ax.semilogy(x, np.maximum(em, 1e-9), 's' + sty, color='tab:blue', mfc='none', ms=4, lw=0.9,
+                        label=f'CCF integral (min-pert.), {lab}')
     ax.set_title('(f) prediction error of the displacement per cycle', fontsize=10)
     ax.set_xlabel('drive scale factor')
     ax.set_ylabel('|prediction / exact − 1| [%]')
     for a in axes.ravel():
         a.grid(True, which='both', lw=0.3, alpha=0.6)
-        a.legend(fontsize=7, loc='lower right' if a is axes[1, 2] else 'best', ncol=2 if a is axes[1, 2] else 1)
+        if a is axes[1, 2]:     # below the axes: no tick or curve covered
+            a.legend(fontsize=6.5, loc='upper center', bbox_to_anchor=(0.5, -0.14), ncol=2, frameon=False)
+        else:
+            a.legend(fontsize=7, loc='best')
         if a is not axes[1, 2]:
             a.ticklabel_format(axis='y', style='sci', scilimits=(-3, 3))
     fig.suptitle(f'Exact simulation vs CCF predictions (cf. paper Fig. 12), {_name(d)} swimmer ({_sub(d)})',
                  fontsize=12)
-    fig.subplots_adjust(left=0.06, right=0.99, top=0.91, bottom=0.07, wspace=0.28, hspace=0.35)
+    fig.subplots_adjust(left=0.06, right=0.99, top=0.91, bottom=0.15, wspace=0.28, hspace=0.38)
     return _save(fig, path, dpi)
 
 
@@ -356,7 +396,9 @@ FIGURES = (('ccf_gaits', figure_ccf_gaits, 'maps'),
            ('power', figure_power, 'tables'),
            ('bode', figure_bode, 'frequency'),
            ('limit_cycles', figure_limit_cycles, 'frequency'),
-           ('fig12', figure_fig12, 'sweeps'))
+           ('fig12', figure_fig12, 'sweeps'),
+           ('stiffness_frequency', lambda d, path, dpi=DPI: figure_stiffness_frequency(
+               {d['swimmer']: d['stiffness_frequency']}, path, dpi), 'sweeps'))
 
 
 def write_figures(result: dict, out_dir: str, progress=None, dpi=DPI) -> list:
@@ -375,3 +417,24 @@ def write_figures(result: dict, out_dir: str, progress=None, dpi=DPI) -> list:
                 progress(f'writing {path}')
             paths.append(fn(d, path, dpi))
     return paths
+
+
+def figure_stiffness_frequency(results, path, dpi=DPI):
+    """Optimal drive frequency against stiffness, one line per swimmer (results: {kind: stiffness_frequency()})."""
+    fig = _figure(6.4, 4.6, dpi)
+    ax = fig.subplots()
+    for (kind, r), color in zip(results.items(), (PASSIVE, 'tab:blue')):
+        k = np.array([row['stiffness'] for row in r['rows']])
+        f = np.array([row['optimal_frequency'] for row in r['rows']])
+        kk = np.linspace(0, 1.05 * k.max(), 50)
+        ax.plot(kk, r['slope_frequency_per_stiffness'] * kk, color=color, lw=1.0,
+                label=f"{NAMES.get(kind, kind)}: f* = {r['slope_frequency_per_stiffness']:.4g} k")
+        ax.plot(k, f, 'o', color=color, mfc='none', ms=7, label=f'{NAMES.get(kind, kind)}: optimum per k')
+    ax.set_xlim(0, None)
+    ax.set_ylim(0, None)
+    ax.set_xlabel('passive joint stiffness k')
+    ax.set_ylabel('speed-optimal drive frequency 1/T* [Hz]')
+    ax.set_title('Stiffness-frequency relation (drive shape fixed, period optimised)', fontsize=10)
+    ax.grid(True, lw=0.3, alpha=0.6)
+    ax.legend(fontsize=8)
+    return _save(fig, path, dpi)

@@ -138,9 +138,16 @@ def _sweep_md(s, x_key, x_label, value):
         rows.append([s[x_key][i], s[f'{value}_exact'][i], s[f'{value}_ccf_integral'][i], s[f'{value}_constant_ccf'][i],
                      None if s['relative_error_ccf_integral'][i] is None else 100 * s['relative_error_ccf_integral'][i],
                      None if s['relative_error_constant_ccf'][i] is None else 100 * s['relative_error_constant_ccf'][i],
-                     s['max_abs_alpha2'][i]])
+                     _pct(s.get('relative_error_ccf_integral_min_perturbation'), i), s['max_abs_alpha2'][i]])
     return _table([x_label, f'{value} exact', f'{value} CCF integral', f'{value} constant CCF', 'CCF-integral error [%]',
-                   'constant-CCF error [%]', 'max |α2| [rad]'], rows, markdown=True)
+                   'constant-CCF error [%]', 'CCF-integral error, min-perturbation frame [%]', 'max |α2| [rad]'],
+                  rows, markdown=True)
+
+
+def _pct(values, i):
+    if values is None or values[i] is None:
+        return None
+    return 100 * values[i]
 
 
 def markdown(result, figures=(), command=None) -> str:
@@ -163,7 +170,8 @@ def markdown(result, figures=(), command=None) -> str:
         out += [f'## {name} swimmer', '', _header(d, opts) + '.', '',
                 f"D(-A)_x(0), middle-link frame: {_g(d['constant_ccf_value_middle_frame'], 6)}", '']
         for stem, title in (('ccf_gaits', 'CCF map with optimal gaits'), ('power', 'power over one cycle'),
-                            ('bode', 'Bode plot'), ('limit_cycles', 'limit cycles'), ('fig12', 'Fig. 12 analogue')):
+                            ('bode', 'Bode plot'), ('limit_cycles', 'limit cycles'), ('fig12', 'Fig. 12 analogue'),
+                            ('stiffness_frequency', 'stiffness-frequency relation')):
             f = f'{stem}_{kind}.png'
             if f in figs:
                 out.append(f'- {title}: ![{f}]({f})')
@@ -207,6 +215,16 @@ def markdown(result, figures=(), command=None) -> str:
                                       ('optimal_efficiency_drive', 'efficiency-optimal drive scaled', 'efficiency')):
                 out += [f"#### {title} (T = {_g(ss[key]['period_fixed'])} s)", '',
                         _sweep_md(ss[key], 'scale', 'scale', value), '']
+        if 'stiffness_frequency' in d:
+            sf = d['stiffness_frequency']
+            out += ['### Stiffness-frequency relation', '',
+                    f"Speed-optimal drive shape fixed, period optimised for each stiffness ({sf['frame']} frame, speed "
+                    f"|g_xy|/T): optimal frequency = {_g(sf['slope_frequency_per_stiffness'], 6)} k, largest deviation "
+                    f"from that line through the origin {_g(sf['max_relative_deviation_from_line'], 2)} (the dynamics "
+                    'depend on k T only).', '',
+                    _table(['k', 'T* [s]', '1/T* [Hz]', 'k T*', 'speed [L/s]'],
+                           [[r['stiffness'], r['optimal_period'], r['optimal_frequency'], r['kappa'], r['speed']]
+                            for r in sf['rows']], markdown=True), '']
         if 'bode' in d:
             b = d['bode']
             out += ['### Transfer function H(s) = s / (C_eq s + K_eq)', '',

@@ -93,7 +93,8 @@ class AxisGeometry:
     def at(self, alpha):
         alpha = np.asarray(alpha, float)
         if np.any(np.abs(alpha) > self.extent + 1e-12):
-            raise ValueError(f'quasi-static limit: drive angle {np.abs(alpha).max():.3f} rad beyond {self.extent:.3f} rad')
+            raise ValueError(f'quasi-static limit: drive angle {np.abs(alpha).max():.3f} rad beyond '
+                             f'{self.extent:.3f} rad')
         return self._Gamma(alpha), self._U(alpha), self._M11(alpha)
 
 

@@ -108,7 +108,8 @@ def solve(swimmer, extent, points, coupled=True, pin_origin=False):
     """
     n = int(points)
     if n < 5 or n % 2 == 0:
-        raise ValueError(f'min-perturbation grid needs an odd number of points >= 5 (centre node at r = 0; got {points})')
+        raise ValueError(f'min-perturbation grid needs an odd number of points >= 5 (centre node at r = 0; '
+                         f'got {points})')
     extent = float(extent)
     if not np.isfinite(extent) or extent <= 0:
         raise ValueError(f'min-perturbation extent must be > 0 rad (got {extent})')
