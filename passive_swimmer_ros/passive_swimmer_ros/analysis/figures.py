@@ -129,7 +129,8 @@ def figure_ccf_gaits(d, path, dpi=DPI):
                      transform=ins.transAxes, ha='center', va='bottom', fontsize=6.5)
     cb = fig.colorbar(im, cax=cax)
     cb.set_label(r'$D(-A)_x$, ' + d['frame'] + ' frame [body lengths / rad$^2$]')
-    handles = [Line2D([], [], color=PASSIVE, lw=4, label='passive optimum (line width ∝ |actuator power α̇₁τ₁|,\ncapped to the loop width)'),
+    handles = [Line2D([], [], color=PASSIVE, lw=4,
+                      label='passive optimum (width ∝ |actuator power|, capped to the loop width)'),
                Line2D([], [], color='k', lw=1.6, label='fully actuated optimum (constant power)'),
                Line2D([], [], color='0.35', lw=0.8, ls=':', label='CCF = 0'),
                Line2D([], [], color='0.4', lw=0.8, ls='--', label='joint limit')]
