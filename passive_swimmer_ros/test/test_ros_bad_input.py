@@ -179,8 +179,8 @@ def test_startup_refusals_are_one_line_with_exit_2():
     cases = [(SIM, ['-p', 'pose_rate:=30.0'], 'pose_rate 30 Hz must divide rate 100 Hz'),
              (SIM, ['-p', 'world_frame:=""'], 'world_frame must be a frame name'),
              (SIM, ['-p', 'marker_rate:=7.0'], 'marker_rate 7 Hz must divide'),
-             (SIM, ['-p', 'stiffness:=-1.0'], 'stiffness must be a number > 0 and <= 1e+06 (got -1.0'),
-             (OPT, ['-p', 'stiffness:=-1.0'], 'stiffness must be a number > 0 and <= 1e+06 (got -1.0'),
+             (SIM, ['-p', 'stiffness:=-1.0'], 'stiffness must be a number >= 1e-06 and <= 1e+06 (got -1.0'),
+             (OPT, ['-p', 'stiffness:=-1.0'], 'stiffness must be a number >= 1e-06 and <= 1e+06 (got -1.0'),
              (OPT, ['-p', 'waypoints:=abc'], "waypoints must be an integer >= 16 and <= 1024 (got 'abc'")]
     procs = [(NodeProcess.module(m, domain, ros_args=a), word) for m, a, word in cases]
     for proc, word in procs:

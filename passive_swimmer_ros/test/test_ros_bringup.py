@@ -70,4 +70,5 @@ def test_bringup_table_and_ctrl_c(tmp_path):
     r = subprocess.run(BRINGUP + ['--stiffness', '-1'], capture_output=True, text=True, timeout=60,
                        env=ros_environment(domain))
     assert r.returncode == 2 and 'Traceback' not in r.stderr
-    assert 'argument --stiffness: stiffness must be a number > 0' in r.stderr
+    assert 'argument --stiffness: stiffness must be a number >= 1e-06' in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1, r.stderr

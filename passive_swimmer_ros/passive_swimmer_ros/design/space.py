@@ -89,9 +89,14 @@ def check_value(name: str, value) -> float | int:
         if v != round(v):
             raise DesignError(f'{name}: expected an integer (got {value!r})')
         v = int(round(v))
-    open_lo = not is_integer(name) and not name.startswith('link.')
-    if not math.isfinite(v) or v < lo or (open_lo and v == lo) or v > hi:
-        raise DesignError(f'{name} must be in {"(" if open_lo else "["}{lo:g}, {hi:g}] (got {value!r})')
+    if not is_integer(name) and not name.startswith('link.'):   # a model parameter: the table's own check
+        spec = _SPECS['stiffness' if name.startswith('stiffness') else name]
+        checked, reason = spec.check(v)
+        if reason:
+            raise DesignError(name + reason[len(spec.name):])
+        return checked
+    if not math.isfinite(v) or v < lo or v > hi:
+        raise DesignError(f'{name} must be in [{lo:g}, {hi:g}] (got {value!r})')
     return v
 
 

@@ -23,6 +23,7 @@ import time
 from datetime import datetime
 from pathlib import Path
 
+from passive_swimmer_ros.cli_contract import Parser, UsageError
 from passive_swimmer_ros.codec import SIMULATOR_STATUS_KEYS, dumps, read_values
 from passive_swimmer_ros.nodes.environment import ros_environment, session_domain
 from passive_swimmer_ros.parameters import OPTIMIZER_PARAMS, SIMULATOR_PARAMS, ParamSpec
@@ -68,7 +69,7 @@ def _option(ap, flag: str, spec: ParamSpec, default=None, what: str = ''):
 
 
 def parse_args(argv):
-    ap = argparse.ArgumentParser(
+    ap = Parser(
         prog='passive_swimmer_bringup',
         description='Run the gait optimizer, the swimmer simulator and the bag recorder together: '
                     'optimize a gait, swim it for a few cycles, record everything, print a summary.')
@@ -409,7 +410,11 @@ def _interrupt(signum, frame):
 
 def main(args=None) -> int:
     argv = list(sys.argv[1:] if args is None else args)
-    a = parse_args(argv)
+    try:
+        a = parse_args(argv)
+    except UsageError as exc:      # bad input: one line, exit 2 (the CLI contract)
+        print(exc, file=sys.stderr)
+        return 2
     # Ctrl-C and SIGTERM both stop the run cleanly (also when started as a background job,
     # which inherits SIGINT ignored)
     signal.signal(signal.SIGINT, _interrupt)
