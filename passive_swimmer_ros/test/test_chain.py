@@ -192,3 +192,15 @@ def test_fourier_order_beyond_eight_allowed():
     ev = evaluate_chain(FOUR, {1: c}, 2.0)
     assert ev.coefficients.shape == (3, 25)
     np.testing.assert_allclose(fourier.sample(c, ev.r.shape[0])[0], ev.r[:, 0], atol=1e-14)
+
+
+def test_middle_driven_symmetric_chain_swims_sideways_only():
+    """Reverse + mirror symmetry of the middle-driven four-link chain: g_x = g_theta = 0 for every
+    drive; g_y vanishes for a half-wave-symmetric drive only (an even harmonic makes it swim sideways)."""
+    from passive_swimmer_ros.analysis.chains import middle_drive_motion
+    rows = middle_drive_motion()
+    for rw in rows:
+        gx, gy, gt = rw['displacement']
+        assert abs(gx) < 1e-12 and abs(gt) < 1e-12
+        symmetric = rw['drive'][3] == 0 and rw['drive'][4] == 0
+        assert (abs(gy) < 1e-12) if symmetric else (abs(gy) > 1e-5)

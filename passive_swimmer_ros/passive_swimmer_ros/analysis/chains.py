@@ -18,12 +18,16 @@ import numpy as np
 
 from ..optimize import optimize_gait
 from ..optimize.optimizer import corner_periods
-from ..physics import make_chain
+from ..physics import evaluate_chain, make_chain
 
 K = 0.01
 ORDER = 4
 SWEEP_ORDER = 2
 RATIOS = (0.25, 0.5, 1.0, 2.0, 4.0)
+# drives of the middle joint of the symmetric chain (c0, c1, s1, c2, s2): a half-wave-symmetric
+# sinusoid, and two that break half-wave symmetry with a second harmonic
+MIDDLE_DRIVES = ((0.0, 0.0, 1.0, 0.0, 0.0), (0.0, 0.0, 1.0, 0.4, 0.0), (0.0, 0.0, 1.0, 0.0, 0.4))
+MIDDLE_PERIODS = (0.3, 0.7, 2.0)
 
 
 def _at_period_bound(r):
@@ -87,7 +91,24 @@ def study(order=ORDER, sweep_order=SWEEP_ORDER, log=print):
                      'at_period_bound': _at_period_bound(r)[0] if r.success else None})
         log(f'drive joint 1, length ratio {q:g}: {r.message}')
     out['sweeps']['length ratio, drive joint 1'] = rows
+    out['middle_drive'] = middle_drive_motion()
     return out, results
+
+
+def middle_drive_motion():
+    """Exact displacement per cycle of the symmetric chain driven at its middle joint.
+
+    Symmetry (reverse + mirror) forces g_x = g_theta = 0 for every drive; g_y is free and is
+    zero only for half-wave-symmetric drives (mirror + half-period shift).  Evaluated exactly.
+    """
+    sw = make_chain(4, passive=[1, 3], stiffness=K)
+    rows = []
+    for c in MIDDLE_DRIVES:
+        for T in MIDDLE_PERIODS:
+            ev = evaluate_chain(sw, {2: list(c)}, T)
+            rows.append({'drive': list(c), 'period': T, 'displacement': [float(v) for v in ev.displacement],
+                         'net_speed': float(ev.net_speed), 'forward_speed': float(ev.forward_speed)})
+    return rows
 
 
 def _plot_gaits(results, path):
@@ -205,11 +226,19 @@ def _report(out):
               'limit as T -> 0 (the fast-drive limit) and the reported value is that limit approached, not an '
               'interior optimum.']
     lines += ['', '### Physics', '',
-              '- Driving the middle joint (joint 2) of the symmetric chain with equal springs cannot swim: the '
-              'chain reversed and mirrored is itself, the same drive maps to itself, so the passive joints '
-              'answer with alpha1(t) = alpha3(t) and the displacement must equal its own mirror image '
-              '(x, y, theta) -> (-x, y, -theta), i.e. g_x = 0.  Any net speed the optimizer reports there is '
-              'round-off; unequal springs break the symmetry and the speed grows from zero with |log(k3/k1)| '
+              '- Driving the middle joint (joint 2) of the symmetric chain with equal springs cannot swim '
+              '**forward**: the chain reversed and mirrored is itself and the drive maps to itself, so the passive '
+              'joints answer with alpha1(t) = alpha3(t) and the displacement equals its own image under '
+              '(x, y, theta) -> (-x, y, -theta): g_x = g_theta = 0 for every drive, and the optimizer of g_x '
+              'finds only round-off (the table).  It **can swim sideways**: g_y is not forced to zero; a '
+              'half-wave-symmetric drive such as a pure sinusoid (mirror plus half-period shift) cancels it too.  Exact displacement per '
+              'cycle (com-mean frame) of middle-joint drives (c0, c1, s1, c2, s2):', '',
+              '| drive | T [s] | g_x | g_y | g_theta | net speed [BL/s] |', '|---|---|---|---|---|---|']
+    for rw in out.get('middle_drive', []):
+        gx, gy, gt = rw['displacement']
+        lines.append(f"| {', '.join(f'{v:g}' for v in rw['drive'])} | {rw['period']:g} | {gx:.2g} | {gy:.4g} | "
+                     f"{gt:.2g} | {rw['net_speed']:.4g} |")
+    lines += ['', '- Unequal springs break the symmetry and the forward speed grows from zero with |log(k3/k1)| '
               '(left sweep).',
               '- Driving an end joint (joint 1) makes the two passive joints respond with their own lags behind '
               'the drive (set by the two relaxation rates of M_pp(0)^-1 K), so the shape path encloses area in '
@@ -226,6 +255,8 @@ def replot(out_dir):
     """Figures and report again from chains.json (no optimisation)."""
     out_dir = Path(out_dir)
     data = json.loads((out_dir / 'chains.json').read_text())
+    data['middle_drive'] = middle_drive_motion()     # cheap exact evaluations, no optimisation
+    (out_dir / 'chains.json').write_text(json.dumps(data, indent=1, default=float))
     _plot_sweeps(data, out_dir / 'chains_sweeps.png')
     (out_dir / 'chains.md').write_text(_report(data))
 
@@ -235,9 +266,13 @@ def main(argv=None):
     ap.add_argument('--out', default='docs/figures')
     ap.add_argument('--order', type=int, default=ORDER)
     ap.add_argument('--sweep-order', type=int, default=SWEEP_ORDER)
+    ap.add_argument('--replot', action='store_true', help='figures and report again from chains.json')
     a = ap.parse_args(argv)
     out_dir = Path(a.out)
     out_dir.mkdir(parents=True, exist_ok=True)
+    if a.replot:
+        replot(out_dir)
+        return 0
     data, results = study(a.order, a.sweep_order, log=lambda m: print(m, file=sys.stderr))
     _plot_gaits(results, out_dir / 'chains_gaits.png')
     _plot_shape_paths(results, out_dir / 'chains_shape_paths.png')
