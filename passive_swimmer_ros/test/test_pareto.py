@@ -28,7 +28,10 @@ def test_front_ends_at_the_speed_optimum_and_is_a_tradeoff():
     for p in front:
         ev = evaluate_gait(sw, p['alpha1_coefficients'], p['period'])
         assert np.hypot(*ev.displacement[:2]) / ev.energy == pytest.approx(p['efficiency'], rel=1e-5)
-        assert ev.max_abs_alpha.max() <= 2.0 + 1e-5
+        # the limit is enforced at the optimizer's 3x oversampled phases (README, Methods); this
+        # evaluation samples other phases, where an order-4 series can pass the limit by its
+        # interpolation error (~ (pi n / 3N)^2 / 2 of the amplitude, 2e-3 here)
+        assert ev.max_abs_alpha.max() <= 2.0 * (1 + 2e-3)
     # a passive gait is one particular fully actuated gait: the fully actuated front lies above
     for p, q in zip(front, d['fully_actuated_front']):
         assert q['speed'] == p['speed'] and q['efficiency'] > p['efficiency']
