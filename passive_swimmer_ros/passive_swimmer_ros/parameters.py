@@ -186,3 +186,55 @@ SIMULATOR_PARAMS = MODEL_PARAMS + (
     ParamSpec('world_frame', 'world', 'frame_id of pose, odom and markers.', 'string'),
     ParamSpec('body_frame', 'middle_link', 'child_frame_id of odom (the middle link).', 'string'),
 )
+
+
+@dataclass(frozen=True)
+class PatternSpec(ParamSpec):
+    """A string parameter holding a regular expression (empty = none); refused if it does not compile.
+
+    The bag tools match topic names with :func:`re.search` (rosbag2 uses ``std::regex_search``,
+    ECMAScript syntax: the common subset, ``.*``, ``[...]``, ``|``, ``^``, ``$``, ``\\d``, means
+    the same).
+    """
+
+    kind: str = 'string'
+
+    def allowed(self) -> str:
+        return 'a regular expression (Python re syntax), or empty for none'
+
+    def check(self, value) -> tuple[Any, str | None]:
+        if not isinstance(value, str):
+            return None, f'{self.name} must be {self.allowed()} (got {value!r} of type {type(value).__name__})'
+        import re
+        try:
+            re.compile(value)
+        except re.error as exc:
+            return None, f'{self.name} must be {self.allowed()}: {exc} (got {value!r})'
+        return value, None
+
+
+@dataclass(frozen=True)
+class NameListSpec(ParamSpec):
+    """A string-array parameter of ROS names (topics); empty strings are dropped."""
+
+    kind: str = 'string_array'
+
+    def allowed(self) -> str:
+        return 'a list of topic names'
+
+    def check(self, value) -> tuple[Any, str | None]:
+        if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) for v in value):
+            return None, f'{self.name} must be {self.allowed()} (got {value!r})'
+        return [v.strip() for v in value if v.strip()], None
+
+
+# bag_player's playback window (rosbag2 PlayOptions playback_duration / playback_until_timestamp).
+PLAYBACK_WINDOW_PARAMS: tuple[ParamSpec, ...] = (
+    ParamSpec('playback_duration', -1.0, 'Play at most this many seconds of the bag, counted from the '
+              'start (start_offset included) in bag time; negative = no limit; 0 = nothing (unless '
+              'playback_until_timestamp is later). With playback_until_timestamp the later of the two '
+              'ends playback (rosbag2\'s rule).', 'double', lo=-1.0, hi=1e9, read_only=True),
+    ParamSpec('playback_until_timestamp', -1, 'Play no message recorded after this time (nanoseconds '
+              'since the epoch, in the bag\'s time); negative = no limit.', 'int', lo=-1, hi=2 ** 63 - 1,
+              read_only=True),
+)

@@ -12,11 +12,14 @@ Kept apart from the writer (which must not need rclpy).  The QoS rules are rosba
 from __future__ import annotations
 
 import importlib
+from pathlib import Path
 from typing import Iterable, Sequence
 
+import yaml
+
 from rclpy.duration import Duration, Infinite
-from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
-                       ReliabilityPolicy)
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, InvalidQoSProfileException, LivelinessPolicy,
+                       QoSProfile, ReliabilityPolicy)
 
 from .errors import BagError
 from .qos import INFINITE, QosProfile as BagQos
@@ -135,3 +138,95 @@ def describe_qos(qos: QoSProfile) -> str:
 def offered_profiles(endpoints: Iterable) -> tuple[BagQos, ...]:
     """Offered profiles of the PUBLISHER endpoints of get_publishers_info_by_topic()."""
     return tuple(bag_qos_from_rclpy(e.qos_profile) for e in endpoints)
+
+
+# --------------------------------------------------------------------------- QoS override files
+_OVERRIDE_POLICIES = {'history': HistoryPolicy, 'reliability': ReliabilityPolicy,
+                      'durability': DurabilityPolicy, 'liveliness': LivelinessPolicy}
+_OVERRIDE_DURATIONS = ('deadline', 'lifespan', 'liveliness_lease_duration')
+_OVERRIDE_VALUES = ('depth', 'avoid_ros_namespace_conventions')
+
+
+def qos_from_override(topic: str, item) -> QoSProfile:
+    """One profile of a rosbag2 QoS override file (ros2bag's ``interpret_dict_as_qos_profile``).
+
+    Policies by their short names (keep_last, reliable, best_effort, transient_local, volatile,
+    automatic, system_default, ...), durations as ``{sec: S, nsec: N}``, ``depth`` an integer >= 0;
+    any other key is an error.  Keys not given keep rclpy's QoSProfile defaults.
+    """
+    if not isinstance(item, dict):
+        raise BagError(f'{topic}: a QoS profile must be a map of policies, got {item!r}')
+    values = {}
+    for key, value in item.items():
+        if key in _OVERRIDE_POLICIES:
+            policy = _OVERRIDE_POLICIES[key]
+            if not isinstance(value, str) or value.lower() not in policy.short_keys():
+                names = ', '.join(policy.short_keys())
+                raise BagError(f'{topic}: {key} must be one of {names} (got {value!r})')
+            values[key] = policy[value.upper()]
+        elif key in _OVERRIDE_DURATIONS:
+            if not value:
+                values[key] = Duration()
+                continue
+            try:
+                sec, nsec = value['sec'], value['nsec']
+                if isinstance(sec, bool) or isinstance(nsec, bool) or not isinstance(sec, int) \
+                        or not isinstance(nsec, int):
+                    raise TypeError
+            except (KeyError, TypeError):
+                raise BagError(f'{topic}: {key} must be {{sec: S, nsec: N}} with integers '
+                               f'(got {value!r})') from None
+            duration = Duration(seconds=sec, nanoseconds=nsec)
+            if duration.nanoseconds < 0:
+                raise BagError(f'{topic}: {key} may not be negative (got {value!r})')
+            values[key] = duration
+        elif key == 'depth':
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise BagError(f'{topic}: depth must be an integer >= 0 (got {value!r})')
+            values[key] = value
+        elif key == 'avoid_ros_namespace_conventions':
+            if not isinstance(value, bool):
+                raise BagError(f'{topic}: avoid_ros_namespace_conventions must be true or false '
+                               f'(got {value!r})')
+            values[key] = value
+        else:
+            raise BagError(f'{topic}: unexpected key {key!r} for a QoS profile (allowed: '
+                           f'{", ".join((*_OVERRIDE_POLICIES, *_OVERRIDE_DURATIONS, *_OVERRIDE_VALUES))})')
+    try:
+        return QoSProfile(**values)
+    except (InvalidQoSProfileException, ValueError, TypeError) as exc:
+        reason = exc.args[-1] if exc.args else exc
+        raise BagError(f'{topic}: invalid QoS profile: {reason}') from None
+
+
+def load_qos_overrides(path) -> dict[str, QoSProfile]:
+    """The profiles of a rosbag2 QoS override YAML file (``--qos-profile-overrides-path``)::
+
+        /joint_states:
+          history: keep_last
+          depth: 100
+          reliability: best_effort
+          durability: volatile
+
+    Raises BagError with the reason (missing file, bad YAML, bad key or value).
+    """
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise BagError(f'cannot read {path}: {exc.strerror or exc}') from None
+    except yaml.YAMLError as exc:
+        raise BagError(f'{path} is not valid YAML: {str(exc).splitlines()[0]}') from None
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise BagError(f'{path} must map topic names to QoS profiles, got {type(data).__name__}')
+    out = {}
+    for topic, item in data.items():
+        if not isinstance(topic, str) or not topic.strip():
+            raise BagError(f'{path}: topic names must be strings, got {topic!r}')
+        try:
+            out[topic.strip()] = qos_from_override(topic, item)
+        except BagError as exc:
+            raise BagError(f'{path}: {exc}') from None
+    return out

@@ -3,7 +3,9 @@
 Usage (flags and ``--ros-args -p`` parameters may be mixed; a flag wins)::
 
     bag_player BAG [--rate R] [--loop] [--start-offset S] [--topics T ...] [--clock [HZ]]
-               [--wait-for-subscribers] [--delay S] [--stay] [--ros-args -p bag:=DIR ...]
+               [--wait-for-subscribers] [--delay S] [--stay] [-p/--start-paused]
+               [--playback-duration S] [--playback-until-sec S | --playback-until-nsec NS]
+               [--ros-args -p bag:=DIR ...]
 
 Parameters (read-only):
   bag                   bag directory (with metadata.yaml) or one .mcap file
@@ -18,6 +20,17 @@ Parameters (read-only):
   exit_at_end           exit when playback ends (false: keep the publishers, latched topics
                         included, until Ctrl-C)
   queue_depth           KEEP_LAST depth of the (volatile) publishers; latched topics get 1
+  start_paused          start paused (``ros2 bag play --start-paused``)
+  playback_duration     seconds of the bag to play from the start (negative = all)
+  playback_until_timestamp  play no message recorded after this time (ns since the epoch)
+
+Services, as rosbag2's player (names and meaning; types: std_srvs/srv/Trigger where rosbag2's
+request and response are empty, passive_swimmer_interfaces otherwise, same fields as
+rosbag2_interfaces): ``~/pause``, ``~/resume``, ``~/toggle_paused`` (Trigger), ``~/is_paused``
+(IsPaused), ``~/get_rate`` (GetRate), ``~/set_rate`` (SetRate: refused unless rate > 0),
+``~/play_next`` (PlayNext: only while paused), ``~/burst`` (Burst: only while paused; 0 = the rest),
+``~/seek`` (Seek: bag time; before the start = the start; playback goes on from there).
+Pausing freezes the bag clock (no catch-up on resume); a new rate applies from the current bag time.
 
 Messages are published as the recorded CDR bytes (``Publisher.publish(bytes)``: no
 deserialisation), in recorded log-time order, at ``log_time / rate`` after the start.  Each
@@ -36,7 +49,9 @@ from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter
 from rclpy.qos import ReliabilityPolicy
+from passive_swimmer_interfaces.srv import Burst, GetRate, IsPaused, PlayNext, Seek, SetRate
 from rosgraph_msgs.msg import Clock
+from std_srvs.srv import Trigger
 
 from passive_swimmer_ros.bag.errors import BagError
 from passive_swimmer_ros.bag.reader import BagReader
@@ -44,10 +59,12 @@ from passive_swimmer_ros.bag.ros_interop import describe_qos, import_message_typ
 from passive_swimmer_ros.nodes.qos import LATCHED_QOS
 from passive_swimmer_ros.nodes.ros_parameters import ParameterSet
 from passive_swimmer_ros.nodes.runner import RunnableNode, StartupError, run_node
-from passive_swimmer_ros.parameters import ParamSpec
+from passive_swimmer_ros.parameters import PLAYBACK_WINDOW_PARAMS, ParamSpec
 
 NODE_NAME = 'bag_player'
 MAX_SLEEP = 0.05            # s: the longest sleep, so stop requests are served promptly
+READY_TIMEOUT = 10.0        # s that play_next waits for playback to begin
+FLAT_OUT_BATCH = 200        # messages per lock turn at rate 0 (as fast as possible)
 ACK_TIMEOUT = 5.0           # s to wait at the end for reliable subscribers to acknowledge
 
 PARAMS: tuple[ParamSpec, ...] = (
@@ -70,7 +87,52 @@ PARAMS: tuple[ParamSpec, ...] = (
               'the publishers, latched ones included, until Ctrl-C).', 'bool', read_only=True),
     ParamSpec('queue_depth', 1000, 'KEEP_LAST depth of the volatile publishers (latched: 1).', 'int',
               lo=1, hi=1_000_000, read_only=True),
-)
+    ParamSpec('start_paused', False, 'Start paused (ros2 bag play --start-paused): nothing is played '
+              'until ~/resume, ~/play_next or ~/burst.', 'bool', read_only=True),
+) + PLAYBACK_WINDOW_PARAMS
+
+
+class PlaybackClock:
+    """Bag time against the monotonic wall clock, as rosbag2's TimeControllerClock.
+
+    ``now()`` = anchor bag time + (wall - anchor wall) * rate while running; frozen while paused.
+    Pause, resume, a new rate and a jump re-anchor at the current instant, so bag time is
+    continuous through them (a resume does not catch up).  ``rate == 0``: as fast as possible
+    (every message is due at once).
+    """
+
+    def __init__(self, bag_time: int, rate: float, paused: bool):
+        self.rate = rate
+        self.paused = paused
+        self._bag = int(bag_time)
+        self._wall = time.monotonic()
+
+    def now(self) -> int:
+        if self.paused or self.rate == 0:
+            return self._bag
+        return self._bag + int((time.monotonic() - self._wall) * self.rate * 1e9)
+
+    def _anchor(self) -> None:
+        self._bag, self._wall = self.now(), time.monotonic()
+
+    def jump(self, bag_time: int) -> None:
+        self._bag, self._wall = int(bag_time), time.monotonic()
+
+    def set_paused(self, paused: bool) -> None:
+        self._anchor()
+        self.paused = paused
+
+    def set_rate(self, rate: float) -> None:
+        self._anchor()
+        self.rate = rate
+
+    def wall_until(self, bag_time: int) -> float:
+        """Seconds of wall time until ``bag_time`` is due (0 if due; inf while paused)."""
+        if self.paused:
+            return float('inf')
+        if self.rate == 0:
+            return 0.0
+        return max(0.0, (bag_time - self.now()) / 1e9 / self.rate)
 
 
 class BagPlayer(RunnableNode):
@@ -125,6 +187,29 @@ class BagPlayer(RunnableNode):
             raise StartupError(f'nothing to play in {v["bag"]}')
         self._clock_publisher = self.create_publisher(Clock, '/clock', LATCHED_QOS) if v['publish_clock'] else None
         self.played = 0
+        self._start = self.reader.start_time + int(round(v['start_offset'] * 1e9))
+        self._until = play_until(self._start, v['playback_duration'], v['playback_until_timestamp'])
+        if self._until is not None and self._until < self._start:
+            self.get_logger().warning(f'playback ends at {self._until} ns, before the first message to '
+                                      f'play ({self._start} ns): nothing will be played')
+        self._lock = threading.Condition()
+        self._clock = PlaybackClock(self._start, v['rate'], v['start_paused'])
+        self._messages = None         # iterator over the bag from the current position
+        self._next = None             # the next message to play (None: end of this pass)
+        self._in_pass = False
+        self._began = False           # has a pass begun (play_next before that waits for it)
+        self._seek_to = None          # a seek asked for before the first pass began
+        self._services = [
+            self.create_service(Trigger, '~/pause', self._on_pause),
+            self.create_service(Trigger, '~/resume', self._on_resume),
+            self.create_service(Trigger, '~/toggle_paused', self._on_toggle),
+            self.create_service(IsPaused, '~/is_paused', self._on_is_paused),
+            self.create_service(GetRate, '~/get_rate', self._on_get_rate),
+            self.create_service(SetRate, '~/set_rate', self._on_set_rate),
+            self.create_service(PlayNext, '~/play_next', self._on_play_next),
+            self.create_service(Burst, '~/burst', self._on_burst),
+            self.create_service(Seek, '~/seek', self._on_seek),
+        ]
 
     # ------------------------------------------------------------------ playback
     @property
@@ -156,14 +241,15 @@ class BagPlayer(RunnableNode):
             return
         if v['delay'] > 0 and self.stop_event.wait(v['delay']):
             return
-        start = self.reader.start_time + int(round(v['start_offset'] * 1e9))
-        duration = max(0, self.reader.end_time - start)
+        start = self._start
+        end = self.reader.end_time if self._until is None else min(self.reader.end_time, self._until)
         self.get_logger().info(
-            f'playing {self.reader.path}: {len(self._players)} topics, {duration / 1e9:.3f} s '
-            f'from offset {v["start_offset"]:g} s at rate {v["rate"]:g}{", looping" if v["loop"] else ""}')
+            f'playing {self.reader.path}: {len(self._players)} topics, {max(0, end - start) / 1e9:.3f} s '
+            f'from offset {v["start_offset"]:g} s at rate {v["rate"]:g}{", looping" if v["loop"] else ""}'
+            f'{", paused" if self._clock.paused else ""}')
         while not self.stopped:
             begun = time.monotonic()
-            n = self._play_once(start, v['rate'], v['clock_frequency'])
+            n = self._play_pass(start, v['clock_frequency'])
             self.played += n
             self.get_logger().info(f'played {n} messages in {time.monotonic() - begun:.3f} s')
             if not v['loop'] or n == 0:
@@ -171,35 +257,165 @@ class BagPlayer(RunnableNode):
         if not self.stopped:          # a stop (signal) must end within the runner's grace
             self._wait_for_acks()
 
-    def _play_once(self, start: int, rate: float, clock_hz: float) -> int:
-        players = self._players
+    # The playback position (self._messages, self._next) and the clock are shared between the
+    # playback loop (main thread) and the services (executor thread): both under self._lock.
+    def _open_at(self, bag_time: int) -> None:
+        self._messages = self.reader.messages(topics=list(self._players), start_time=bag_time)
+        self._advance()
+
+    def _advance(self) -> None:
+        self._next = next(self._messages, None)
+        if self._next is not None and self._until is not None and self._next.log_time > self._until:
+            self._next = None             # rosbag2: no message after play_until is played
+
+    def _publish_next(self) -> None:
+        msg = self._next
+        self._players[msg.topic].publish(msg.data)
+        self._advance()
+
+    def _play_pass(self, start: int, clock_hz: float) -> int:
         clock_period = 1.0 / clock_hz
-        wall0 = time.monotonic()
-        next_clock = wall0
         count = 0
-        if self._clock_publisher is not None:
-            self._publish_clock(start)
-            next_clock += clock_period
-        for msg in self.reader.messages(topics=list(players), start_time=start):
-            if rate > 0:
-                target = wall0 + (msg.log_time - start) / 1e9 / rate
-                while True:
+        with self._lock:
+            if self._seek_to is not None:
+                start, self._seek_to = self._seek_to, None
+            self._clock.jump(start)
+            self._open_at(start)
+            self._in_pass = self._began = True
+            self._played_in_pass = 0
+            self._lock.notify_all()
+        next_clock = time.monotonic()
+        try:
+            while not self.stopped:
+                with self._lock:
                     now = time.monotonic()
-                    if self._clock_publisher is not None and now >= next_clock:
-                        self._publish_clock(start + int((now - wall0) * rate * 1e9))
-                        next_clock = now + clock_period
-                    if now >= target or self.stopped:
+                    if self._next is None:
                         break
-                    wake = min(target, next_clock) if self._clock_publisher is not None else target
-                    time.sleep(min(max(wake - now, 0.0), MAX_SLEEP))
-            elif self._clock_publisher is not None and time.monotonic() >= next_clock:
-                self._publish_clock(msg.log_time)
-                next_clock = time.monotonic() + clock_period
-            if self.stopped:
-                break
-            players[msg.topic].publish(msg.data)
-            count += 1
+                    if self._clock_publisher is not None and now >= next_clock:
+                        # the bag time, never ahead of the next message to play
+                        self._publish_clock(min(self._clock.now(), self._next.log_time))
+                        next_clock = now + clock_period
+                    wait = self._clock.wall_until(self._next.log_time)
+                    if wait > 0:
+                        if self._clock_publisher is not None:
+                            wait = min(wait, max(0.0, next_clock - now))
+                        self._lock.wait(min(wait, MAX_SLEEP))
+                        continue
+                    self._publish_next()
+                    self._played_in_pass += 1
+                    if self._clock.rate == 0 and self._clock_publisher is None:
+                        # flat out: publish a batch per lock turn (services still get in between)
+                        for _ in range(FLAT_OUT_BATCH):
+                            if self._next is None or self._clock.paused or self.stopped:
+                                break
+                            self._publish_next()
+                            self._played_in_pass += 1
+                    elif self._clock.rate == 0 and self._next is not None:
+                        self._clock.jump(self._next.log_time)
+        finally:
+            with self._lock:
+                self._in_pass = False
+                count = self._played_in_pass
         return count
+
+    # ------------------------------------------------------------------ control (services)
+    @property
+    def paused(self) -> bool:
+        return self._clock.paused
+
+    def set_paused(self, paused: bool) -> None:
+        with self._lock:
+            if self._clock.paused != paused:
+                self._clock.set_paused(paused)
+                self.get_logger().info('pausing play' if paused else 'resuming play')
+            self._lock.notify_all()
+
+    def set_rate(self, rate: float) -> bool:
+        """rosbag2: only a rate > 0 is accepted."""
+        if not (rate > 0 and rate < float('inf')):
+            self.get_logger().warning(f'failed to set rate to invalid value {rate!r}')
+            return False
+        with self._lock:
+            self._clock.set_rate(rate)
+            self._lock.notify_all()
+        self.get_logger().info(f'set rate to {rate:g}')
+        return True
+
+    def play_next(self) -> bool:
+        """Publish the next message (only while paused); False if not paused or nothing is left."""
+        with self._lock:
+            if not self._began:     # rosbag2 waits for the player to be ready (publishers, delay)
+                self._lock.wait_for(lambda: self._began or self.stopped, READY_TIMEOUT)
+            if not self._clock.paused or not self._in_pass or self._next is None:
+                return False
+            log_time = self._next.log_time
+            self._publish_next()
+            self._played_in_pass += 1
+            self._clock.jump(log_time)
+            return True
+
+    def burst(self, num_messages: int) -> int:
+        """play_next up to ``num_messages`` times (0 = until the end); how many were played."""
+        played = 0
+        while (num_messages == 0 or played < num_messages) and self.play_next():
+            played += 1
+        self.get_logger().info(f'burst {played} messages')
+        return played
+
+    def seek(self, bag_time: int) -> bool:
+        """Go on from the first message at or after ``bag_time`` (clamped to the start)."""
+        with self._lock:
+            bag_time = max(int(bag_time), self._start)
+            if self._in_pass:
+                self._open_at(bag_time)
+            elif not self._began:
+                self._seek_to = bag_time
+            self._clock.jump(bag_time)
+            self._lock.notify_all()
+        self.get_logger().info(f'seek to {bag_time} ns')
+        return True
+
+    def _on_pause(self, request, response):
+        was = self.paused
+        self.set_paused(True)
+        response.success, response.message = True, 'already paused' if was else 'paused'
+        return response
+
+    def _on_resume(self, request, response):
+        was = self.paused
+        self.set_paused(False)
+        response.success, response.message = True, 'playing' if was else 'already playing'
+        return response
+
+    def _on_toggle(self, request, response):
+        with self._lock:
+            self.set_paused(not self._clock.paused)
+            response.success, response.message = True, 'paused' if self._clock.paused else 'playing'
+        return response
+
+    def _on_is_paused(self, request, response):
+        response.paused = self.paused
+        return response
+
+    def _on_get_rate(self, request, response):
+        response.rate = float(self._clock.rate)
+        return response
+
+    def _on_set_rate(self, request, response):
+        response.success = self.set_rate(request.rate)
+        return response
+
+    def _on_play_next(self, request, response):
+        response.success = self.play_next()
+        return response
+
+    def _on_burst(self, request, response):
+        response.actually_burst = self.burst(int(request.num_messages))
+        return response
+
+    def _on_seek(self, request, response):
+        response.success = self.seek(request.time.sec * 1_000_000_000 + request.time.nanosec)
+        return response
 
     def _wait_for_acks(self) -> None:
         deadline = time.monotonic() + ACK_TIMEOUT
@@ -225,6 +441,21 @@ class BagPlayer(RunnableNode):
         self.reader.close()
 
 
+def play_until(start: int, duration: float, until: int) -> int | None:
+    """rosbag2's configure_play_until_timestamp: the last bag time to play (None = no limit).
+
+    ``duration`` (s, from ``start``; negative = none; 0 = nothing) and ``until`` (ns; negative =
+    none): when either is set, the later of the two ends playback.
+    """
+    if duration < 0 and until < 0:
+        return None
+    from_duration = 0 if duration == 0 else start + int(round(duration * 1e9))
+    if duration < 0:
+        from_duration = -1
+    last = max(from_duration, until)
+    return -1 if last == 0 else last
+
+
 # ---------------------------------------------------------------------------------- command line
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
@@ -245,6 +476,13 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--delay', type=float, metavar='SECONDS')
     parser.add_argument('--stay', action='store_true', help='do not exit at the end (exit_at_end false)')
     parser.add_argument('--queue-depth', type=int, metavar='N')
+    parser.add_argument('-p', '--start-paused', action='store_true', default=None)
+    parser.add_argument('--playback-duration', type=float, metavar='SECONDS')
+    until = parser.add_mutually_exclusive_group()
+    until.add_argument('--playback-until-sec', type=float, metavar='SECONDS',
+                       help='play no message after this time (seconds since the epoch)')
+    until.add_argument('--playback-until-nsec', type=int, metavar='NANOSECONDS',
+                       help='the same in nanoseconds')
     return parser
 
 
@@ -260,7 +498,12 @@ def overrides_from_cli(args: argparse.Namespace) -> list[Parameter]:
             out.append(Parameter('clock_frequency', value=float(args.clock)))
     if args.stay:
         out.append(Parameter('exit_at_end', value=False))
-    for name in ('rate', 'loop', 'start_offset', 'wait_for_subscribers', 'delay', 'queue_depth'):
+    if args.playback_until_sec is not None:
+        out.append(Parameter('playback_until_timestamp', value=int(round(args.playback_until_sec * 1e9))))
+    if args.playback_until_nsec is not None:
+        out.append(Parameter('playback_until_timestamp', value=args.playback_until_nsec))
+    for name in ('rate', 'loop', 'start_offset', 'wait_for_subscribers', 'delay', 'queue_depth',
+                 'start_paused', 'playback_duration'):
         value = getattr(args, name)
         if value is not None:
             out.append(Parameter(name, value=value))

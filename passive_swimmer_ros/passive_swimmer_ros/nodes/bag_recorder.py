@@ -3,10 +3,17 @@
 Usage (both forms may be mixed; a flag given here wins over the same ``-p`` parameter)::
 
     bag_recorder [-o DIR] [--compression zstd] [--max-bag-size BYTES] [--max-bag-duration S]
+                 [-e REGEX] [--exclude-regex REGEX] [--exclude-topics T ...] [--start-paused]
+                 [--qos-profile-overrides-path FILE]
                  [topic ...] [--ros-args -p topics:="[joint_states, pose]" -p output:=DIR ...]
 
 Parameters (read-only: fixed for the whole recording):
-  topics             string array; empty = every topic, including those that appear later
+  topics             string array; empty (and no regex) = every topic, also those that appear later
+  regex              also record every topic whose name matches (re.search), as ``ros2 bag record -e``
+  exclude_regex      do not record topics whose name matches (``--exclude-regex``)
+  exclude_topics     do not record these topics (``--exclude-topics``)
+  start_paused       start paused: nothing is written until ``~/resume`` (``--start-paused``)
+  qos_profile_overrides_path  rosbag2's QoS override YAML (topic -> profile) for the subscriptions
   output             bag directory (default bags/rosbag2_YYYY_MM_DD-HH_MM_SS)
   compression        none | zstd (MCAP chunk compression)
   max_bag_size       split into <name>_1.mcap, ... after this many bytes (0 = never)
@@ -19,6 +26,11 @@ Parameters (read-only: fixed for the whole recording):
 
 Service ``~/stop`` (std_srvs/srv/Trigger): drain, finalise the bag and metadata.yaml, answer with
 the bag path and message count, then exit.  SIGINT / SIGTERM do the same without the answer.
+Services ``~/pause``, ``~/resume``, ``~/toggle_paused`` (std_srvs/srv/Trigger; rosbag2 uses the
+empty rosbag2_interfaces Pause / Resume / TogglePaused, Trigger adds the answer) and ``~/is_paused``
+(passive_swimmer_interfaces/srv/IsPaused, rosbag2_interfaces' shape): while paused the
+subscriptions stay and their messages are taken and discarded; a pause first writes everything
+received before it, a resume first discards everything received during the pause.
 
 How it keeps up: messages are taken from the subscriptions as serialized bytes by the node's
 own loop (an rclpy wait set over the recording subscriptions, drained completely on every
@@ -30,13 +42,16 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import re
 import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from passive_swimmer_interfaces.srv import IsPaused
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.callback_groups import CallbackGroup
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.parameter import Parameter
@@ -45,13 +60,13 @@ from std_srvs.srv import Trigger
 
 from passive_swimmer_ros.bag.errors import BagError
 from passive_swimmer_ros.bag.metadata import TopicInfo
-from passive_swimmer_ros.bag.ros_interop import (describe_qos, import_message_type, mixed_qos_warning,
-                                                 offered_profiles, subscription_qos)
+from passive_swimmer_ros.bag.ros_interop import (describe_qos, import_message_type, load_qos_overrides,
+                                                 mixed_qos_warning, offered_profiles, subscription_qos)
 from passive_swimmer_ros.bag.schema import message_definition
 from passive_swimmer_ros.bag.writer import BagWriter, validate_options
 from passive_swimmer_ros.nodes.ros_parameters import ParameterSet
 from passive_swimmer_ros.nodes.runner import RunnableNode, StartupError, run_node
-from passive_swimmer_ros.parameters import ParamSpec
+from passive_swimmer_ros.parameters import NameListSpec, ParamSpec, PatternSpec
 
 NODE_NAME = 'bag_recorder'
 WAIT_TIMEOUT_NS = 20_000_000          # a wake-up at least every 20 ms for services and signals
@@ -83,6 +98,23 @@ PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec('startup_wait', 0.5, 'At start, seconds to wait for discovery to show the requested '
               'topics: one found by then with a type that is not installed is an error (exit code '
               '2, no bag); found later, a warning.', 'double', lo=0.0, hi=60.0, read_only=True),
+    PatternSpec('regex', '', 'Also record every topic whose name matches this regular expression '
+                '(re.search, as ros2 bag record -e/--regex); with topics, a topic is recorded if it is '
+                'listed or matches.', read_only=True),
+    PatternSpec('exclude_regex', '', 'Do not record topics whose name matches this regular expression '
+                '(ros2 bag record --exclude-regex); applies to listed topics too.', read_only=True),
+    ParamSpec('start_paused', False, 'Start paused: subscribe but write nothing until ~/resume '
+              '(ros2 bag record --start-paused).', 'bool', read_only=True),
+    ParamSpec('qos_profile_overrides_path', '', 'YAML file of QoS profiles by topic name (rosbag2\'s '
+              'format, ros2 bag record --qos-profile-overrides-path): the subscription of a listed '
+              'topic uses that profile instead of the one adapted to its publishers. Empty: none.',
+              'string', read_only=True),
+)
+
+LIST_PARAMS: tuple[NameListSpec, ...] = (
+    NameListSpec('exclude_topics', [], 'Topics not to record (ros2 bag record --exclude-topics; '
+                 'relative names are resolved in the node namespace); applies to listed topics too.',
+                 read_only=True),
 )
 
 
@@ -130,10 +162,23 @@ class BagRecorder(RunnableNode):
                                             'node namespace); empty = every topic, also those that '
                                             'appear later.'))
         requested = [t.strip() for t in (topics_param.value or []) if t and t.strip()]
-        try:
-            self._requested = {self.resolve_topic_name(t) for t in requested}
-        except Exception as exc:  # rclpy raises several kinds for a bad name
-            raise StartupError(f'bad topic name in topics {requested}: {exc}') from None
+        self._requested = self._resolve_names('topics', requested)
+        lists = {spec.name: self._declare_list(spec) for spec in LIST_PARAMS}
+        self._excluded = self._resolve_names('exclude_topics', lists['exclude_topics'])
+        self._regex = re.compile(values['regex']) if values['regex'] else None
+        self._exclude_regex = re.compile(values['exclude_regex']) if values['exclude_regex'] else None
+        self._record_all = not self._requested and self._regex is None
+        self._requested = {t for t in self._requested if not self._is_excluded(t)}
+        self._qos_overrides = {}
+        if values['qos_profile_overrides_path']:
+            try:
+                overrides = load_qos_overrides(values['qos_profile_overrides_path'])
+            except BagError as exc:
+                raise StartupError(f'qos_profile_overrides_path: {exc}') from None
+            self._qos_overrides = {self._resolve_names('qos_profile_overrides_path', [name]).pop(): qos
+                                   for name, qos in overrides.items()}
+        self._paused = values['start_paused']
+        self.discarded = 0
         try:
             validate_options(values['compression'], values['max_bag_size'], values['max_bag_duration'])
         except BagError as exc:
@@ -160,12 +205,52 @@ class BagRecorder(RunnableNode):
         except BagError as exc:
             raise StartupError(str(exc)) from None
         self.get_logger().info(
-            f'recording to {self.bag.path} '
-            f'({"topics " + ", ".join(sorted(self._requested)) if self._requested else "all topics"}; '
-            f'compression {values["compression"]}, flush every {values["flush_interval"]:g} s)')
+            f'recording to {self.bag.path} ({self._selection_text()}; '
+            f'compression {values["compression"]}, flush every {values["flush_interval"]:g} s'
+            f'{"; paused until ~/resume" if self._paused else ""})')
         for name, type_name in initial:
             self._subscribe(name, type_name)
         self._stop_service = self.create_service(Trigger, '~/stop', self._on_stop)
+        self._pause_services = [self.create_service(Trigger, '~/pause', self._on_pause),
+                                self.create_service(Trigger, '~/resume', self._on_resume),
+                                self.create_service(Trigger, '~/toggle_paused', self._on_toggle),
+                                self.create_service(IsPaused, '~/is_paused', self._on_is_paused)]
+
+    # ------------------------------------------------------------------ selection
+    def _declare_list(self, spec: NameListSpec) -> list[str]:
+        try:
+            p = self.declare_parameter(spec.name, Parameter.Type.STRING_ARRAY, ParameterDescriptor(
+                name=spec.name, type=ParameterType.PARAMETER_STRING_ARRAY, description=spec.description,
+                additional_constraints=spec.allowed(), read_only=spec.read_only))
+        except (InvalidParameterTypeException, InvalidParameterValueException):
+            raise StartupError(f'bad parameter override: {spec.name} must be {spec.allowed()} '
+                               f'(default {spec.default!r})') from None
+        value, err = spec.check(list(p.value or []))
+        if err:
+            raise StartupError(f'bad parameter override: {err}')
+        return value
+
+    def _resolve_names(self, what: str, names) -> set[str]:
+        try:
+            return {self.resolve_topic_name(t) for t in names}
+        except Exception as exc:  # rclpy raises several kinds for a bad name
+            raise StartupError(f'bad topic name in {what} {list(names)}: {exc}') from None
+
+    def _is_excluded(self, name: str) -> bool:
+        return name in self._excluded or bool(self._exclude_regex and self._exclude_regex.search(name))
+
+    def _selection_text(self) -> str:
+        parts = []
+        if self._requested:
+            parts.append('topics ' + ', '.join(sorted(self._requested)))
+        if self._regex is not None:
+            parts.append(f'topics matching {self._regex.pattern!r}')
+        text = ' and '.join(parts) or ('all topics' if self._record_all else 'no topic')
+        if self._excluded:
+            text += ', excluding ' + ', '.join(sorted(self._excluded))
+        if self._exclude_regex is not None:
+            text += f', excluding topics matching {self._exclude_regex.pattern!r}'
+        return text
 
     # ------------------------------------------------------------------ discovery
     def _check_initial_topics(self) -> list[tuple[str, str]]:
@@ -196,8 +281,16 @@ class BagRecorder(RunnableNode):
         return found
 
     def _wanted(self, name: str) -> bool:
-        if self._requested:
-            return name in self._requested
+        """rosbag2's TopicFilter: listed or matching ``regex`` (all if neither), minus the exclusions.
+
+        Hidden topics are recorded only when listed by name.
+        """
+        if self._is_excluded(name):
+            return False
+        if name in self._requested:
+            return True
+        if not self._record_all and (self._regex is None or not self._regex.search(name)):
+            return False
         return not topic_or_service_is_hidden(name)
 
     def discover(self) -> None:
@@ -242,7 +335,11 @@ class BagRecorder(RunnableNode):
                     f'offers type hash {offered_hash}, the installed {type_name} is '
                     f'{definition.type_hash}; recording with the installed definition')
                 break
-        qos = subscription_qos(offered, self._depth)
+        qos = self._qos_overrides.get(name)
+        if qos is None:
+            qos = subscription_qos(offered, self._depth)
+        else:
+            self.get_logger().info(f'{name}: QoS from {self._params.values["qos_profile_overrides_path"]}')
         subscription = self.create_subscription(msg_class, name, _no_callback, qos,
                                                 callback_group=self._never, raw=True)
         topic_id = self.bag.add_topic(TopicInfo(name, definition.type_name, offered, definition.type_hash),
@@ -277,7 +374,11 @@ class BagRecorder(RunnableNode):
         wait_set.wait(timeout_ns)
 
     def drain(self) -> int:
-        """Take every message the subscriptions hold and write it; returns how many."""
+        """Take every message the subscriptions hold and write it (discard it while paused); returns
+        how many were written."""
+        if self._paused:
+            self.discarded += self._discard()
+            return 0
         write = self.bag.write
         now_ns = time.time_ns
         total = 0
@@ -297,6 +398,56 @@ class BagRecorder(RunnableNode):
             topic.count += n
             total += n
         return total
+
+    def _discard(self) -> int:
+        n = 0
+        for topic in self._topics:
+            take, msg_class = topic.take, topic.msg_class
+            while take(msg_class, True) is not None:
+                n += 1
+        return n
+
+    # ------------------------------------------------------------------ pause / resume
+    @property
+    def paused(self) -> bool:
+        return self._paused
+
+    def pause(self) -> bool:
+        """Write what has arrived, then discard until :meth:`resume`; False if already paused."""
+        if self._paused or self._finished:
+            return False
+        self.drain()
+        self._paused = True
+        self.get_logger().info('recording paused')
+        return True
+
+    def resume(self) -> bool:
+        """Discard what arrived while paused, then record again; False if not paused."""
+        if not self._paused or self._finished:
+            return False
+        self.discarded += self._discard()
+        self._paused = False
+        self.get_logger().info('recording resumed')
+        return True
+
+    def _on_pause(self, request, response):
+        response.success = self.pause()
+        response.message = 'paused' if response.success else ('already paused' if self._paused else 'stopped')
+        return response
+
+    def _on_resume(self, request, response):
+        response.success = self.resume()
+        response.message = 'recording' if response.success else ('not paused' if not self._paused else 'stopped')
+        return response
+
+    def _on_toggle(self, request, response):
+        response.success = self.resume() if self._paused else self.pause()
+        response.message = 'paused' if self._paused else 'recording'
+        return response
+
+    def _on_is_paused(self, request, response):
+        response.paused = self._paused
+        return response
 
     def run(self, executor: SingleThreadedExecutor) -> None:
         """Record until :meth:`request_stop` (signal handler or ~/stop)."""
@@ -334,7 +485,7 @@ class BagRecorder(RunnableNode):
             return self._summary
         self._finished = True
         self._stop_requested = True
-        if self._topics:
+        if self._topics and not self._paused:
             start = last = time.monotonic()
             while True:
                 self._wait(WAIT_TIMEOUT_NS)
@@ -370,7 +521,8 @@ def build_parser() -> argparse.ArgumentParser:
         epilog='Also accepts --ros-args (e.g. -r __ns:=/robot -p topics:="[a, b]"); a flag given '
                'here wins over the same -p parameter.\n\nParameters:\n'
                + '\n'.join(f'  {s.name}: {s.description}' for s in PARAMS)
-               + '\n  topics: topics to record; empty = all topics, also those appearing later.')
+               + '\n  topics: topics to record; empty (and no regex) = all topics, also those appearing later.'
+               + ''.join(f'\n  {s.name}: {s.description}' for s in LIST_PARAMS))
     parser.add_argument('topics', nargs='*', help='topics to record (default: all)')
     parser.add_argument('-o', '--output', help='bag directory to create')
     parser.add_argument('--compression', choices=('none', 'zstd'))
@@ -380,6 +532,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--queue-depth', type=int, metavar='N')
     parser.add_argument('--discovery-interval', type=float, metavar='SECONDS')
     parser.add_argument('--startup-wait', type=float, metavar='SECONDS')
+    parser.add_argument('-e', '--regex', metavar='REGEX')
+    parser.add_argument('--exclude-regex', metavar='REGEX')
+    parser.add_argument('--exclude-topics', nargs='+', metavar='TOPIC')
+    parser.add_argument('--start-paused', action='store_true', default=None)
+    parser.add_argument('--qos-profile-overrides-path', metavar='FILE')
     return parser
 
 
@@ -388,8 +545,11 @@ def overrides_from_cli(args: argparse.Namespace) -> list[Parameter]:
     out = []
     if args.topics:
         out.append(Parameter('topics', Parameter.Type.STRING_ARRAY, list(args.topics)))
+    if args.exclude_topics:
+        out.append(Parameter('exclude_topics', Parameter.Type.STRING_ARRAY, list(args.exclude_topics)))
     for name in ('output', 'compression', 'max_bag_size', 'max_bag_duration', 'flush_interval',
-                 'queue_depth', 'discovery_interval', 'startup_wait'):
+                 'queue_depth', 'discovery_interval', 'startup_wait', 'regex', 'exclude_regex',
+                 'start_paused', 'qos_profile_overrides_path'):
         value = getattr(args, name)
         if value is not None:
             out.append(Parameter(name, value=value))
