@@ -13,7 +13,17 @@ Prints, in one run on this machine:
 Every process runs with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and its own ROS_DOMAIN_ID.
 Publisher QoS: RELIABLE, KEEP_LAST 1000 (the simulator's joint_states QoS).
 
+Where the loss is made: ``gaps`` counts the runs of missing numbers and ``gap len`` gives the
+median and largest run.  ``--queue-depth`` changes the recorder's subscription depth (rules the
+reader history in or out), ``--transport`` the Fast DDS transports of both processes through a
+generated XML profile (``default``: rmw's; ``shm-big``: the package's profile,
+passive_swimmer_ros/bag/dds_profile.py: shared memory with a 16384-message port queue and a 16 MB
+segment plus loopback UDP; ``udp``: loopback UDP only), ``--transport-for`` which processes get it,
+and ``--publisher-depth``
+the publisher's KEEP_LAST depth (how far back the reliable protocol can repair).
+
     python bench/bench_bag.py [--rates 20000,30000,40000] [--count 100000] [--compression none]
+                              [--queue-depth N] [--transport default|shm-big|udp] [--publisher-depth N]
 """
 from __future__ import annotations
 
@@ -41,24 +51,82 @@ def ros_env(domain: int) -> dict:
     return env
 
 
+TRANSPORTS = {
+    'shm-big': '',        # the package's profile: passive_swimmer_ros/bag/dds_profile.py
+    'udp': '''<?xml version="1.0" encoding="UTF-8" ?>
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <transport_descriptors>
+    <transport_descriptor>
+      <transport_id>udp_lo</transport_id>
+      <type>UDPv4</type>
+      <interfaceWhiteList><address>127.0.0.1</address></interfaceWhiteList>
+    </transport_descriptor>
+  </transport_descriptors>
+  <participant profile_name="bench_bag" is_default_profile="true">
+    <rtps>
+      <userTransports><transport_id>udp_lo</transport_id></userTransports>
+      <useBuiltinTransports>false</useBuiltinTransports>
+    </rtps>
+  </participant>
+</profiles>
+''',
+}
+
+
+def transport_profile(kind: str, workdir: Path) -> Path | None:
+    """A Fast DDS XML profile file for ``kind`` (None: rmw's own transports)."""
+    if kind == 'default':
+        return None
+    if kind == 'shm-big':
+        from passive_swimmer_ros.bag.dds_profile import write_profile
+        return write_profile(workdir)
+    path = workdir / f'fastdds_{kind}.xml'
+    path.write_text(TRANSPORTS[kind])
+    return path
+
+
+def gap_runs(seen: set[int], published: int) -> list[int]:
+    """Lengths of the runs of missing numbers in 0 .. published-1."""
+    runs, run = [], 0
+    for i in range(published):
+        if i in seen:
+            if run:
+                runs.append(run)
+            run = 0
+        else:
+            run += 1
+    if run:
+        runs.append(run)
+    return runs
+
+
 def run_case(rate: float, count: int, domain: int, workdir: Path, compression: str,
-             queue_depth: int | None) -> dict:
+             queue_depth: int | None, profile: Path | None = None, publisher_depth: int = 1000,
+             profile_for: str = 'both') -> dict:
     """One recorder + one loadgen; returns the figures."""
     from loadgen import stamp_index
 
     from passive_swimmer_ros.bag.reader import BagReader
 
     env = ros_env(domain)
+    recorder_env = dict(env)
+    if profile is not None:
+        with_profile = dict(env, FASTRTPS_DEFAULT_PROFILES_FILE=str(profile),
+                            FASTDDS_DEFAULT_PROFILES_FILE=str(profile))
+        if profile_for in ('both', 'recorder'):
+            recorder_env = with_profile
+        if profile_for in ('both', 'publisher'):
+            env = with_profile
     bag_dir = workdir / f'bench_{int(rate)}_{domain}'
     recorder = subprocess.Popen(
         [sys.executable, '-m', 'passive_swimmer_ros.nodes.bag_recorder', '-o', str(bag_dir),
          '--compression', compression, 'joint_states']
         + (['--queue-depth', str(queue_depth)] if queue_depth else []),
-        env=env, cwd=str(ROOT), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        env=recorder_env, cwd=str(ROOT), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         loadgen = subprocess.run(
             [sys.executable, str(ROOT / 'test' / 'loadgen.py'), '--topic', 'joint_states',
-             '--count', str(count), '--rate', str(rate), '--depth', '1000', '--wait-timeout', '60'],
+             '--count', str(count), '--rate', str(rate), '--depth', str(publisher_depth), '--wait-timeout', '60'],
             env=env, cwd=str(ROOT), capture_output=True, text=True, timeout=600)
         done = [line for line in loadgen.stdout.splitlines() if line.startswith('DONE')]
         if loadgen.returncode != 0 or not done:
@@ -79,11 +147,14 @@ def run_case(rate: float, count: int, domain: int, workdir: Path, compression: s
             indices.append(stamp_index(msg.data))
         size = bag.size
     seen = set(indices)
+    runs = sorted(gap_runs(seen, int(published)))
     span = (times[-1] - times[0]) / 1e9 if len(times) > 1 else float('nan')
     shutil.rmtree(bag_dir, ignore_errors=True)
     return {'target': rate, 'published': int(published), 'publish_s': float(seconds),
             'publish_rate': float(pub_rate), 'recorded': len(indices),
             'lost': int(published) - len(seen), 'duplicates': len(indices) - len(seen),
+            'gaps': len(runs), 'gap_median': runs[len(runs) // 2] if runs else 0,
+            'gap_max': runs[-1] if runs else 0,
             'record_rate': len(indices) / span if span == span and span > 0 else float('nan'),
             'mb': size / 1e6, 'mb_per_s': size / 1e6 / span if span == span and span > 0 else float('nan')}
 
@@ -96,25 +167,37 @@ def main() -> int:
     parser.add_argument('--compression', choices=('none', 'zstd'), default='none')
     parser.add_argument('--queue-depth', type=int, default=None,
                         help="recorder's subscription depth (default: the recorder's default)")
+    parser.add_argument('--transport', choices=('default', *TRANSPORTS), default='default',
+                        help='Fast DDS transports of both processes (see above)')
+    parser.add_argument('--transport-for', choices=('both', 'recorder', 'publisher'), default='both',
+                        help='which processes get --transport')
+    parser.add_argument('--publisher-depth', type=int, default=1000, help="publisher's KEEP_LAST depth")
+    parser.add_argument('--no-ceiling', action='store_true', help='skip the flood case')
     parser.add_argument('--domain', type=int, default=None,
                         help='ROS_DOMAIN_ID of every case (default: one claimed per case from the tests\' range)')
     args = parser.parse_args()
     rates = [float(r) for r in args.rates.split(',') if r.strip()]
     workdir = Path(tempfile.mkdtemp(prefix='bench_bag_'))
+    profile = transport_profile(args.transport, workdir)
     print(f'bench_bag: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}, '
-          f'compression {args.compression}, JointState of 2 joints (~150 bytes CDR)')
+          f'compression {args.compression}, JointState of 2 joints (~150 bytes CDR), transport '
+          f'{args.transport} ({args.transport_for}), recorder queue_depth {args.queue_depth or "default"}, '
+          f'publisher depth {args.publisher_depth}')
     print(f'{"case":>16} {"published":>9} {"pub msg/s":>10} {"recorded":>9} {"lost":>5} {"dup":>4} '
-          f'{"rec msg/s":>10} {"MB":>7} {"MB/s":>6}')
+          f'{"rec msg/s":>10} {"MB":>7} {"MB/s":>6} {"gaps":>5} {"gap len":>9}')
     ok = True
     offered = False           # did a case actually offer >= 20000 msg/s?
     try:
-        cases = [('ceiling (flood)', 0.0)] + [(f'{r / 1000:g}k msg/s', r) for r in rates]
+        cases = ([] if args.no_ceiling else [('ceiling (flood)', 0.0)]) + [(f'{r / 1000:g}k msg/s', r)
+                                                                          for r in rates]
         for label, rate in cases:
             domain = args.domain if args.domain is not None else new_domain()
-            r = run_case(rate, args.count, domain, workdir, args.compression, args.queue_depth)
+            r = run_case(rate, args.count, domain, workdir, args.compression, args.queue_depth, profile,
+                         args.publisher_depth, args.transport_for)
+            gap_len = f'{r["gap_median"]}/{r["gap_max"]}' if r['gaps'] else '-'
             print(f'{label:>16} {r["published"]:>9} {r["publish_rate"]:>10.0f} {r["recorded"]:>9} '
                   f'{r["lost"]:>5} {r["duplicates"]:>4} {r["record_rate"]:>10.0f} {r["mb"]:>7.2f} '
-                  f'{r["mb_per_s"]:>6.2f}', flush=True)
+                  f'{r["mb_per_s"]:>6.2f} {r["gaps"]:>5} {gap_len:>9}', flush=True)
             if rate and rate <= 20000 and (r['lost'] or r['duplicates']):
                 ok = False
             if rate >= 20000 and r['publish_rate'] >= 0.98 * 20000 and not (r['lost'] or r['duplicates']):
@@ -122,7 +205,7 @@ def main() -> int:
     finally:
         shutil.rmtree(workdir, ignore_errors=True)
     print('ceiling: one publisher process flat out (its rate is the most this machine can offer); '
-          'lost = published - distinct recorded')
+          'lost = published - distinct recorded; gap len = median/largest run of missing numbers')
     if ok and offered:
         print('target met: >= 20000 msg/s recorded with zero loss')
     elif ok:

@@ -1,0 +1,93 @@
+"""A Fast DDS XML profile with a larger shared-memory transport, for lossless flood recording.
+
+Measured with ``bench/bench_bag.py`` (docs/bags.md, "Performance"): a reliable JointState stream
+published flat out into the recorder loses 1-12 % with rmw_fastrtps' default transports; the
+gaps are short runs (median 2 messages, up to about 500), the shared-memory transport's port
+queue (512 messages) and segment (512 kB) overflowing while the two processes fight for the CPU.
+With this profile in BOTH the publisher's and the recorder's environment nothing was lost at
+21k-44k msg/s (every run); in the recorder's alone, 0.1-7.5 % was still lost.
+
+Use::
+
+    export FASTRTPS_DEFAULT_PROFILES_FILE=$(python -m passive_swimmer_ros.bag.dds_profile)
+    export FASTDDS_DEFAULT_PROFILES_FILE=$FASTRTPS_DEFAULT_PROFILES_FILE
+
+The profile only adds transports: shared memory (16 MB segment, 16384-message port queue) and
+UDPv4 restricted to 127.0.0.1.  With ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` rmw_fastrtps
+still appends its own shared-memory and UDP transports and keeps discovery on localhost
+(``rmw_fastrtps_shared_cpp/src/participant.cpp``), so nothing leaves the machine.  Processes with
+and without the profile talk to each other.  Each process maps a 16 MB shared-memory segment.
+No rclpy here.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+SEGMENT_SIZE = 16 * 1024 * 1024        # bytes of each participant's shared-memory segment
+PORT_QUEUE_CAPACITY = 16384            # messages a shared-memory port holds (Fast DDS default 512)
+
+LARGE_SHM_PROFILE = f'''<?xml version="1.0" encoding="UTF-8" ?>
+<!-- passive_swimmer_ros: larger shared-memory transport (see passive_swimmer_ros/bag/dds_profile.py) -->
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <transport_descriptors>
+    <transport_descriptor>
+      <transport_id>psr_shm_large</transport_id>
+      <type>SHM</type>
+      <segment_size>{SEGMENT_SIZE}</segment_size>
+      <port_queue_capacity>{PORT_QUEUE_CAPACITY}</port_queue_capacity>
+    </transport_descriptor>
+    <transport_descriptor>
+      <transport_id>psr_udp_loopback</transport_id>
+      <type>UDPv4</type>
+      <interfaceWhiteList><address>127.0.0.1</address></interfaceWhiteList>
+    </transport_descriptor>
+  </transport_descriptors>
+  <participant profile_name="passive_swimmer_ros_large_shm" is_default_profile="true">
+    <rtps>
+      <userTransports>
+        <transport_id>psr_shm_large</transport_id>
+        <transport_id>psr_udp_loopback</transport_id>
+      </userTransports>
+      <useBuiltinTransports>false</useBuiltinTransports>
+    </rtps>
+  </participant>
+</profiles>
+'''
+
+PROFILE_VARIABLES = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
+
+
+def write_profile(directory: str | os.PathLike | None = None) -> Path:
+    """Write the profile (once per content) and return its path (default: the temp directory)."""
+    folder = Path(directory) if directory is not None else Path(tempfile.gettempdir())
+    digest = hashlib.sha256(LARGE_SHM_PROFILE.encode()).hexdigest()[:12]
+    path = folder / f'passive_swimmer_ros_fastdds_large_shm_{digest}.xml'
+    if not path.exists() or path.read_text() != LARGE_SHM_PROFILE:
+        tmp = path.with_name(f'{path.name}.{os.getpid()}.tmp')
+        tmp.write_text(LARGE_SHM_PROFILE)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    return path
+
+
+def profile_environment(env: dict | None = None, directory=None) -> dict:
+    """A copy of ``env`` (default os.environ) using the profile, unless one is already set."""
+    out = dict(os.environ if env is None else env)
+    if not any(out.get(name) for name in PROFILE_VARIABLES):
+        path = str(write_profile(directory))
+        for name in PROFILE_VARIABLES:
+            out[name] = path
+    return out
+
+
+def main() -> int:
+    print(write_profile())
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
