@@ -406,3 +406,39 @@ def test_help_lists_the_new_options():
         out = subprocess.run([sys.executable, '-m', module, '--help'], capture_output=True, text=True,
                              timeout=120).stdout
         assert all(f in out for f in flags), out
+
+
+# ------------------------------------------------------------------------------ DDS profile
+def test_large_shm_profile_is_loopback_only_and_interoperates(tmp_path, procs):
+    import xml.etree.ElementTree as ET
+
+    from test_bag_ros import LOADGEN
+
+    from passive_swimmer_ros.bag.dds_profile import (PORT_QUEUE_CAPACITY, PROFILE_VARIABLES, SEGMENT_SIZE,
+                                                     profile_environment, write_profile)
+    path = write_profile(tmp_path)
+    assert write_profile(tmp_path) == path                       # one file per content
+    ns = {'f': 'http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles'}
+    root = ET.parse(path).getroot()
+    descriptors = {d.find('f:transport_id', ns).text: d for d in root.iterfind('.//f:transport_descriptor', ns)}
+    shm = next(d for d in descriptors.values() if d.find('f:type', ns).text == 'SHM')
+    udp = next(d for d in descriptors.values() if d.find('f:type', ns).text == 'UDPv4')
+    assert int(shm.find('f:segment_size', ns).text) == SEGMENT_SIZE
+    assert int(shm.find('f:port_queue_capacity', ns).text) == PORT_QUEUE_CAPACITY
+    assert [a.text for a in udp.iterfind('.//f:address', ns)] == ['127.0.0.1']
+    assert profile_environment({'FASTRTPS_DEFAULT_PROFILES_FILE': '/mine.xml'})['FASTRTPS_DEFAULT_PROFILES_FILE'] \
+        == '/mine.xml'                                           # a user's profile wins
+    env = {k: v for k, v in profile_environment({}, tmp_path).items() if k in PROFILE_VARIABLES}
+    assert env == {name: str(path) for name in PROFILE_VARIABLES}
+
+    d = DOMAIN['large_shm']                                      # publisher and recorder with it,
+    bag = tmp_path / 'shm'                                       # the ~/stop client without it
+    rec = start(RECORDER, d, '-o', bag, 'joint_states', env_extra=env)
+    procs.append(rec)
+    wait_for_output(rec, 'recording to')
+    gen = start(LOADGEN, d, '--count', 10000, '--rate', 5000, env_extra=env)
+    procs.append(gen)
+    assert wait_exit(gen) == 0, gen.output()
+    with RosClient(d) as client:
+        stop_recorder(client, 'bag_recorder', rec)
+    assert indices(bag, '/joint_states') == list(range(10000))
