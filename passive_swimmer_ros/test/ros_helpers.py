@@ -129,7 +129,8 @@ class NodeProcess:
 
 def deep_qos(depth: int = 50000):
     """Reliable, volatile, a reader queue deep enough to hold a whole fast burst (test clients
-    take messages slower than a flat-out simulator publishes them)."""
+    take messages slower than a flat-out simulator publishes them).
+    """
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)

@@ -17,7 +17,8 @@ def test_figures_writes_pngs_and_reports(tmp_path, capsys):
     captured = capsys.readouterr()
     assert rc == 0, captured.err
     names = sorted(os.listdir(out))
-    expected = [f'{stem}_purcell.png' for stem in ('bode', 'ccf_gaits', 'fig12', 'limit_cycles', 'power', 'stiffness_frequency')]
+    stems = ('bode', 'ccf_gaits', 'fig12', 'limit_cycles', 'power', 'stiffness_frequency')
+    expected = [f'{stem}_purcell.png' for stem in stems]
     for name in expected:
         assert name in names
         data = (out / name).read_bytes()

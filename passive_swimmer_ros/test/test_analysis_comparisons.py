@@ -43,8 +43,8 @@ def test_small_loop_ccf_integral_is_area_times_ccf_at_origin(purcell):
     eps = 1e-2
     r = ellipse(eps, eps)
     for frame in ('middle', 'com-mean'):
-        I = ccf_integral(purcell, r, frame)[0]
-        assert I == pytest.approx(np.pi * eps ** 2 * (-5 / 243), rel=1e-4)
+        integral = ccf_integral(purcell, r, frame)[0]
+        assert integral == pytest.approx(np.pi * eps ** 2 * (-5 / 243), rel=1e-4)
     assert constant_ccf_value(purcell) == pytest.approx(-5 / 243, rel=1e-12)
     # reversing the loop flips the sign
     assert ccf_integral(purcell, r[::-1], 'com-mean')[0] == pytest.approx(-ccf_integral(purcell, r, 'com-mean')[0])
@@ -197,7 +197,8 @@ def test_options_validation():
 
 def test_gait_point_reports_the_min_perturbation_ccf_integral_beside_the_exact_displacement():
     """The CCF integral in the coupled min-perturbation frame approximates that frame's exact
-    displacement, and better than the middle frame's does (small T-link loop)."""
+    displacement, and better than the middle frame's does (small T-link loop).
+    """
     from passive_swimmer_ros.analysis.comparisons import gait_point
     from passive_swimmer_ros.physics import make_swimmer
     sw = make_swimmer('tlink')

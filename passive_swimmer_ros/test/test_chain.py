@@ -1,6 +1,7 @@
 """General chains (SPEC 5) checked against independent facts: the three-link chain is Purcell's
 swimmer (SPEC 1 exact values), spring energy balance, agreement with long DOP853 transients,
-small-amplitude theory, stiffness-time scaling, the reverse-and-mirror symmetry, refusals."""
+small-amplitude theory, stiffness-time scaling, the reverse-and-mirror symmetry, refusals.
+"""
 import numpy as np
 import pytest
 
@@ -108,7 +109,8 @@ def test_stiffness_scaling_of_the_speed_optimum():
 def test_reversed_and_mirrored_chain_moves_as_the_symmetry_says():
     """Reverse the link order and mirror: joint j becomes joint N - j with the same angle, so the same
     drive on the mirrored joint gives the mirrored passive response and the displacement
-    (x, y, theta) -> (-x, y, -theta) in com-mean (the heading turns by pi, the mirror flips y)."""
+    (x, y, theta) -> (-x, y, -theta) in com-mean (the heading turns by pi, the mirror flips y).
+    """
     lengths, ks = (0.3, 0.2, 0.25, 0.25), (0.01, 0.03)
     sw = make_chain(lengths, passive=[2, 3], stiffness=ks)
     rev = make_chain(lengths[::-1], passive=[2, 1], stiffness=ks)
@@ -196,7 +198,8 @@ def test_fourier_order_beyond_eight_allowed():
 
 def test_middle_driven_symmetric_chain_swims_sideways_only():
     """Reverse + mirror symmetry of the middle-driven four-link chain: g_x = g_theta = 0 for every
-    drive; g_y vanishes for a half-wave-symmetric drive only (an even harmonic makes it swim sideways)."""
+    drive; g_y vanishes for a half-wave-symmetric drive only (an even harmonic makes it swim sideways).
+    """
     from passive_swimmer_ros.analysis.chains import middle_drive_motion
     rows = middle_drive_motion()
     for rw in rows:

@@ -17,7 +17,8 @@ DRIVE = np.array([0.3, 0.8, 0.2, 0.1, -0.15])
 @pytest.mark.parametrize('sw', [PURCELL, TLINK], ids=['purcell', 'tlink'])
 def test_limit_matches_exact_evaluations_at_growing_period(sw):
     """kappa g (all three components) and g_x / E of the exact limit cycle converge to the closed
-    form, the error falling ~ 1/T (measured: about x10 per decade of T)."""
+    form, the error falling ~ 1/T (measured: about x10 per decade of T).
+    """
     lim = quasi_static_limit(sw, DRIVE, frame='com-mean')
     ref = np.array(lim['kappa_times_displacement'])
     errs, eff_errs = [], []
@@ -34,7 +35,8 @@ def test_efficiency_approaches_the_limit_for_zero_rotation_drives():
     """Drives with zero net rotation (a sinusoid for Purcell; a half-wave symmetric drive, odd
     harmonics, for the mirror-symmetric T-link).  Purcell: efficiency rises monotonically with T
     to the limit.  T-link: it rises, overshoots the limit slightly (measured +2.7e-4 relative at
-    T = 128 T_c) and decays back -- efficiency is NOT monotonic in T for every drive."""
+    T = 128 T_c) and decays back -- efficiency is NOT monotonic in T for every drive.
+    """
     for sw, c in ((PURCELL, np.array([0.0, 0.0, 1.0])), (TLINK, np.array([0.0, 0.8, 0.2, 0.0, 0.0, 0.1, -0.15]))):
         Tc = corner_period(sw)
         ev = [evaluate_gait(sw, c, f * Tc) for f in (0.5, 1, 2, 4, 8, 16, 64, 256, 4096)]
@@ -51,7 +53,8 @@ def test_efficiency_approaches_the_limit_for_zero_rotation_drives():
 
 def test_small_amplitude_limit_is_the_r0_theory():
     """At r = 0 the limit is D_x(0) M21(0) / (k M11(0)) (Purcell: 5/243 * 11/16 / k), and it is the
-    T -> infinity limit of the small-amplitude (constant-CCF, linear H) efficiency."""
+    T -> infinity limit of the small-amplitude (constant-CCF, linear H) efficiency.
+    """
     for sw in (PURCELL, TLINK):
         M0 = sw.metric(np.zeros(2))
         theory = ccf(sw, np.zeros(2), 'middle')[0] * M0[1, 0] / (sw.stiffness * M0[0, 0])

@@ -47,7 +47,8 @@ def test_symmetry_breaking_restarts_only_for_symmetric_drives():
 def test_tlink_efficiency_optimum_beats_every_seed_family():
     """No seed family scanned at the optimizer's period cap beats the reported optimum by > 0.5 %
     (before the fix the optimizer stopped at 0.3435, inside the half-wave symmetric subspace;
-    the asymmetric order-4 drive of the closed form gives 0.3454 at the same period)."""
+    the asymmetric order-4 drive of the closed form gives 0.3454 at the same period).
+    """
     res = optimize_gait(TLINK, 'efficiency')
     assert res.success
     d = res.to_dict()

@@ -1,5 +1,6 @@
 """config/foxglove_layout.json: every panel of the layout tree is configured, and every plotted
-message path names a field that the served topic's message type has."""
+message path names a field that the served topic's message type has.
+"""
 from __future__ import annotations
 
 import importlib

@@ -66,7 +66,8 @@ def test_coupled_solution_minimises_the_continuous_functional(sw):
     """Independent check: the integral of |A_f,xy|^2, computed from the frame's own connection
     (Ad_{beta^-1} A - J_beta with spline derivatives, a separate code path), is smaller for the
     coupled solve than for the decoupled one, and is stationary: smooth perturbations of the
-    translation only raise it, with their best step ~0 (quadratic fit)."""
+    translation only raise it, with their best step ~0 (quadratic fit).
+    """
     ext, n = 2.6, 81
     g, beta = mp.solve(sw, ext, n)
     _, dec = mp.solve(sw, ext, n, coupled=False)

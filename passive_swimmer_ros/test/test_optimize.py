@@ -1,10 +1,11 @@
 """Optimizer checked against physics: exact gradients, stiffness scaling, bounds by simpler
-gaits, passive vs fully actuated, constant-power facts."""
+gaits, passive vs fully actuated, constant-power facts.
+"""
 import numpy as np
 import pytest
 from scipy.optimize import minimize_scalar
 
-from passive_swimmer_ros.optimize import corner_period, optimize_gait
+from passive_swimmer_ros.optimize import optimize_gait
 from passive_swimmer_ros.optimize.optimizer import _run_slsqp, constant_power_coefficients
 from passive_swimmer_ros.optimize.problem import FullyActuatedProblem, PassiveProblem
 from passive_swimmer_ros.physics import evaluate_gait, make_swimmer
@@ -77,7 +78,8 @@ def test_passive_optimum_beats_best_sinusoid(purcell_speed):
 
 def test_fully_actuated_at_least_as_efficient_at_same_speed(purcell_speed, purcell_fa):
     """At the passive optimum's speed v the fully actuated swimmer at constant power spends
-    E = v s^2 / g_x per cycle of length g_x / v, i.e. efficiency (g_x/s)^2 / v."""
+    E = v s^2 / g_x per cycle of length g_x / v, i.e. efficiency (g_x/s)^2 / v.
+    """
     eta2 = purcell_fa.extra['displacement_per_path_length']
     for passive in (purcell_speed, optimize_gait(PURCELL, 'efficiency')):
         v = passive.evaluation.speed
@@ -90,7 +92,8 @@ def test_fully_actuated_at_least_as_efficient_at_same_speed(purcell_speed, purce
 def test_fully_actuated_speed_and_efficiency_shapes_coincide(purcell_fa):
     """Speed at power P and efficiency at speed v with the pacing left free are both maximised by
     g_x / sqrt(mean r'^T M r'); optimising that directly finds the g_x/s image (and nearly
-    constant-power pacing), started away from it."""
+    constant-power pacing), started away from it.
+    """
     sw = PURCELL
     pr = FullyActuatedProblem(sw, objective='pacing', fourier_order=4, waypoints=64, frame='com-mean')
     x0 = np.zeros(18)

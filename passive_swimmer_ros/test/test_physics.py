@@ -1,5 +1,6 @@
 """Physics core checked against independent facts: SPEC's exact values, symmetries,
-conservation, convergence, approximations vs the exact solution."""
+conservation, convergence, approximations vs the exact solution.
+"""
 import numpy as np
 import pytest
 
@@ -61,7 +62,7 @@ def test_power_equals_sum_of_link_dissipation():
         dq = (q1 - q0) / (2 * h)          # link pose rates in the body frame
         q = sw.link_poses(r)
         P_links = np.zeros(len(r))
-        for i, l in enumerate(sw.link_lengths):
+        for i, length in enumerate(sw.link_lengths):
             x, y, th = q[:, i, 0], q[:, i, 1], q[:, i, 2]
             vx = xi[:, 0] - xi[:, 2] * y + dq[:, i, 0]
             vy = xi[:, 1] + xi[:, 2] * x + dq[:, i, 1]
@@ -69,7 +70,7 @@ def test_power_equals_sum_of_link_dissipation():
             vt = np.cos(th) * vx + np.sin(th) * vy
             vn = -np.sin(th) * vx + np.cos(th) * vy
             c, k = sw.drag_coefficient, sw.drag_ratio
-            P_links += c * l * (vt ** 2 + k * vn ** 2 + k * l ** 2 / 12 * w ** 2)
+            P_links += c * length * (vt ** 2 + k * vn ** 2 + k * length ** 2 / 12 * w ** 2)
         np.testing.assert_allclose(P_metric, P_links, rtol=1e-7)
 
 
@@ -172,7 +173,8 @@ def test_ccf_integral_over_small_loop_approximates_exact_displacement():
     """Counter-clockwise circle of radius rho about r0: g ~ integral of D(-A) over the disk.
 
     Absolute error O(rho^3) (next BCH term and the start-point dependence), so the relative
-    error halves with rho."""
+    error halves with rho.
+    """
     r0 = np.array([0.4, 0.25])
     for sw in (PURCELL, TLINK):
         errs = []
@@ -321,7 +323,8 @@ def test_gait_figures_consistent():
 
 def test_limit_cycle_fallback_for_extreme_drives():
     """Harmonic balance from the linear guess fails for a 10 rad drive; shooting takes over and
-    the orbit is the attractor of the exact ODE (long transient agrees)."""
+    the orbit is the attractor of the exact ODE (long transient agrees).
+    """
     from passive_swimmer_ros.physics.passive import LimitCycleError, limit_cycle_from_coefficients, shooting_orbit
     c, T = [0, 0, 10.0], 1.0
     with pytest.raises(LimitCycleError):
@@ -337,7 +340,8 @@ def test_limit_cycle_fallback_for_extreme_drives():
 
 def test_frame_connections_match_the_motion_of_the_frames():
     """-A_f r_dot is the body velocity of the frame g beta(r) itself (central differences of the
-    world pose of the frame along a short shape motion), for every frame and both swimmers."""
+    world pose of the frame along a short shape motion), for every frame and both swimmers.
+    """
     from passive_swimmer_ros.physics.reconstruction import se2_between, se2_compose
     r0 = np.array([0.5, -0.7])
     rd = np.array([0.3, 0.8])

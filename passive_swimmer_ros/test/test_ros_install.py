@@ -1,5 +1,6 @@
 """Installed executables (console scripts and lib/passive_swimmer_ros wrappers for `ros2 run`),
-share/ files, and the launch file's structure (launch itself is not on PyPI)."""
+share/ files, and the launch file's structure (launch itself is not on PyPI).
+"""
 from __future__ import annotations
 
 import os

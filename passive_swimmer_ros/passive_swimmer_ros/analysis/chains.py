@@ -32,7 +32,8 @@ MIDDLE_PERIODS = (0.3, 0.7, 2.0)
 
 def _at_period_bound(r):
     """The optimizer's lower period bound is the fastest corner period / 50: an optimum there is the
-    fast-drive limit (speed tends to a constant as T -> 0: lag ~ k T, displacement ~ k T)."""
+    fast-drive limit (speed tends to a constant as T -> 0: lag ~ k T, displacement ~ k T).
+    """
     lower = float(np.min(corner_periods(r.evaluation.swimmer))) / 50
     return bool(r.period <= 1.02 * lower), lower
 
@@ -231,7 +232,8 @@ def _report(out):
               'joints answer with alpha1(t) = alpha3(t) and the displacement equals its own image under '
               '(x, y, theta) -> (-x, y, -theta): g_x = g_theta = 0 for every drive, and the optimizer of g_x '
               'finds only round-off (the table).  It **can swim sideways**: g_y is not forced to zero; a '
-              'half-wave-symmetric drive such as a pure sinusoid (mirror plus half-period shift) cancels it too.  Exact displacement per '
+              'half-wave-symmetric drive such as a pure sinusoid (mirror plus half-period shift) cancels it too.  '
+              'Exact displacement per '
               'cycle (com-mean frame) of middle-joint drives (c0, c1, s1, c2, s2):', '',
               '| drive | T [s] | g_x | g_y | g_theta | net speed [BL/s] |', '|---|---|---|---|---|---|']
     for rw in out.get('middle_drive', []):

@@ -149,7 +149,8 @@ def constant_ccf_value(swimmer) -> float:
 
 def _min_perturbation_pair(swimmer, ev):
     """Exact x displacement and CCF-integral prediction in the (coupled) minimum-perturbation frame;
-    NaN when the gait leaves the frame's grid."""
+    NaN when the gait leaves the frame's grid.
+    """
     from ..physics.frames import MinPerturbationFrame
     from ..physics.reconstruction import conjugate
     frame = MinPerturbationFrame(swimmer)
@@ -162,7 +163,8 @@ def _min_perturbation_pair(swimmer, ev):
 
 def gait_point(swimmer, alpha1_coefficients, period, frame='com-mean', waypoints=128, alpha2_coefficients=None):
     """Exact figures of one gait and the CCF predictions of its x displacement (signed); the CCF
-    integral also in the minimum-perturbation frame, beside that frame's exact displacement."""
+    integral also in the minimum-perturbation frame, beside that frame's exact displacement.
+    """
     T = float(period)
     try:
         ev = evaluate_gait(swimmer, alpha1_coefficients, T, alpha2_coefficients=alpha2_coefficients,
@@ -353,7 +355,8 @@ def bode_data(swimmer, points=400, decades=2.0, inset_factors=BODE_INSET_FACTORS
         a2, _ = fourier.sample(c2, samples)
         m, p, _ = tf.bode([om])
         insets.append({'omega': om, 'omega_over_corner': fac, 'gain_db': float(m[0]), 'phase_deg': float(p[0]),
-                       'alpha2_coefficients': c2.tolist(), 'area': signed_area(np.stack([np.sin(2 * np.pi * tau), a2], -1)),
+                       'alpha2_coefficients': c2.tolist(),
+                       'area': signed_area(np.stack([np.sin(2 * np.pi * tau), a2], -1)),
                        '_alpha1': np.sin(2 * np.pi * tau).tolist(), '_alpha2': a2.tolist()})
     return {'K_eq': tf.K_eq, 'C_eq': tf.C_eq, 'corner_frequency_rad_s': wc, 'corner_frequency_hz': wc / (2 * np.pi),
             'corner_period': 2 * np.pi / wc, 'high_frequency_gain': float(1 / abs(tf.C_eq)),
@@ -367,7 +370,6 @@ def limit_cycle_comparison(swimmer, amplitudes=LIMIT_CYCLE_AMPLITUDES, frequency
     tf = TransferFunction.of(swimmer)
     wc = tf.corner_frequency
     cases = []
-    tau = fourier.phases(samples)
     for fac in frequency_factors:
         T = 2 * np.pi / (wc * fac)
         for amp in amplitudes:
@@ -468,7 +470,8 @@ def optimum_summary(res) -> dict:
          'average_power': ev.average_power, 'efficiency': ev.efficiency, 'path_length': ev.path_length,
          'displacement_per_path_length': ev.forward_displacement / ev.path_length if ev.path_length else 0.0,
          'lighthill_efficiency': ev.lighthill_efficiency, 'max_abs_alpha': ev.max_abs_alpha.tolist(),
-         'max_abs_torque': ev.max_abs_torque.tolist(), 'alpha1_coefficients': np.asarray(res.alpha1_coefficients).tolist(),
+         'max_abs_torque': ev.max_abs_torque.tolist(),
+         'alpha1_coefficients': np.asarray(res.alpha1_coefficients).tolist(),
          'alpha2_coefficients': np.asarray(res.alpha2_coefficients).tolist(), 'iterations': res.iterations,
          'evaluations': res.evaluations, 'wall_time': res.wall_time, 'message': res.message}
     for k, v in res.extra.items():
@@ -574,7 +577,8 @@ def efficiency_table(study: Study, kind: str) -> dict:
         out['rows'].append({'reference': f'passive {objective} optimum', 'speed': v, 'rows': rows,
                             'fully_actuated_over_passive': rows[2]['efficiency'] / rows[0]['efficiency']})
     out['note'] = ('fully actuated at speed v with constant power: P = (v s/g_x)^2, T = g_x/v, E = P T, so '
-                   'efficiency = (g_x/s)^2 / v; the passive path re-paced to constant power costs E = s^2/T <= E_passive')
+                   'efficiency = (g_x/s)^2 / v; the passive path re-paced to constant power costs '
+                   'E = s^2/T <= E_passive')
     return out
 
 
@@ -582,7 +586,8 @@ def _ccf_map(study, kind, extent):
     o = study.options
     g, D = ccf_grid(study.swimmer(kind), extent=extent, points=o.ccf_points, frame=o.frame)
     return {'_grid': g.tolist(), '_ccf_x': D[..., 0].tolist(), 'extent': extent, 'frame': o.frame,
-            'max_abs': float(np.max(np.abs(D[..., 0]))), 'value_at_origin': float(D[o.ccf_points // 2, o.ccf_points // 2, 0])}
+            'max_abs': float(np.max(np.abs(D[..., 0]))),
+            'value_at_origin': float(D[o.ccf_points // 2, o.ccf_points // 2, 0])}
 
 
 def analyze_swimmer(study: Study, kind: str, sections=('tables', 'sweeps', 'frequency', 'maps')) -> dict:

@@ -42,7 +42,8 @@ def _power_line(ax, a1, a2, power, color=PASSIVE, wmin=0.6, wmax=6.0, zorder=4, 
     """Closed gait as a LineCollection with linewidth ~ |power| (white halo underneath).
 
     data_per_point (rad per typographic point): if given, the widest stroke is capped at a
-    quarter of the loop's narrow width, so a thin loop is not drawn as a wide band."""
+    quarter of the loop's narrow width, so a thin loop is not drawn as a wide band.
+    """
     if data_per_point:
         narrow = min(np.ptp(a1), np.ptp(a2)) / data_per_point
         wmax = max(wmin + 0.4, min(wmax, 0.25 * narrow))
@@ -105,11 +106,13 @@ def figure_ccf_gaits(d, path, dpi=DPI):
         ax.set_xlabel(r'$\alpha_1$ (driven joint) [rad]')
         ax.set_ylabel(r'$\alpha_2$ (passive joint) [rad]')
         if objective == 'speed':
-            txt = (f"passive: T = {o['period']:.3g} s, speed {o['forward_speed']:.4g} L/s, P = {o['average_power']:.3g}\n"
+            txt = (f"passive: T = {o['period']:.3g} s, speed {o['forward_speed']:.4g} L/s, "
+                   f"P = {o['average_power']:.3g}\n"
                    f"fully actuated: g_x/s = {fa['displacement_per_path_length']:.4g}")
         else:
             txt = (f"passive: T = {o['period']:.3g} s, efficiency {o['efficiency']:.4g}, max|α| = "
-                   f"{max(o['max_abs_alpha']):.3g} rad\nfully actuated: g_x/s = {fa['displacement_per_path_length']:.4g}")
+                   f"{max(o['max_abs_alpha']):.3g} rad\n"
+                   f"fully actuated: g_x/s = {fa['displacement_per_path_length']:.4g}")
         ax.set_title(f'{label} gaits, {_name(d)} swimmer\n{txt}', fontsize=10)
         if span < 0.1 * (g[-1] - g[0]):
             # the passive optimum is tiny: zoomed inset around it
@@ -207,12 +210,14 @@ def figure_bode(d, path, dpi=DPI):
     axm.semilogx(w, b['_magnitude_db'], color='k', lw=1.8)
     axp.semilogx(w, b['_phase_deg'], color='k', lw=1.8)
     axm.axhline(b['high_frequency_gain_db'], color='0.5', lw=0.8, ls='--',
-                label=f"high-frequency gain 1/|C_eq| = {b['high_frequency_gain']:.3g} ({b['high_frequency_gain_db']:.2f} dB)")
+                label=f"high-frequency gain 1/|C_eq| = {b['high_frequency_gain']:.3g} "
+                      f"({b['high_frequency_gain_db']:.2f} dB)")
     spd = d['optima']['speed']
     w_opt = 2 * np.pi / spd['period']
     for ax in (axm, axp):
         ax.axvline(wc, color='tab:blue', lw=1.2, label=f'corner frequency ω_c = k/M22(0) = {wc:.3g} rad/s')
-        ax.axvline(w_opt, color=PASSIVE, lw=1.0, ls='-.', label=f'speed-optimal drive, fundamental 2π/T = {w_opt:.3g} rad/s')
+        ax.axvline(w_opt, color=PASSIVE, lw=1.0, ls='-.',
+                   label=f'speed-optimal drive, fundamental 2π/T = {w_opt:.3g} rad/s')
         ax.grid(True, which='both', lw=0.3, alpha=0.6)
     letters = 'ABCDEFGH'
     for i, ins in enumerate(insets):
@@ -231,7 +236,8 @@ def figure_bode(d, path, dpi=DPI):
         a.set_xlabel(r'$\alpha_1$', fontsize=7, labelpad=1)
         if i == 0:
             a.set_ylabel(r'$\alpha_2$ [rad]', fontsize=7, labelpad=1)
-        a.set_title(f"{letters[i]}: ω = {ins['omega_over_corner']:g} ω_c\n{ins['gain_db']:.1f} dB, {ins['phase_deg']:.0f}°",
+        a.set_title(f"{letters[i]}: ω = {ins['omega_over_corner']:g} ω_c\n"
+                    f"{ins['gain_db']:.1f} dB, {ins['phase_deg']:.0f}°",
                     fontsize=8)
     lo, hi = axm.get_ylim()
     axm.set_ylim(lo, hi + 0.08 * (hi - lo))
@@ -271,7 +277,8 @@ def figure_limit_cycles(d, path, dpi=DPI):
         ax.set_ylabel(r'$\alpha_2$ (passive joint) [rad]')
         ax.set_title(f'ω = {fac:g} ω_c (T = {T:.3g} s)', fontsize=10)
         ax.grid(True, lw=0.3, alpha=0.6)
-    handles = [Line2D([], [], color='k', lw=0.6, label=f"exact passive dynamics from α₂(0) = 0 ({lc['cycles']} cycles)"),
+    handles = [Line2D([], [], color='k', lw=0.6,
+                      label=f"exact passive dynamics from α₂(0) = 0 ({lc['cycles']} cycles)"),
                Line2D([], [], color='k', marker='.', ls='', label='start'),
                Line2D([], [], color=PASSIVE, lw=1.6, ls='--', label='frequency-domain (constant-M) prediction')]
     fig.legend(handles=handles, loc='lower center', ncol=3, fontsize=9, frameon=False)
@@ -286,7 +293,8 @@ def _pred_plot(ax, x, s, key, exact_label='exact (simulation)', grey=False, log=
     x = np.asarray(x, float)
     plot = ax.semilogx if log else ax.plot
     plot(x, s[f'{key}_exact'], color=PASSIVE, lw=2, label=exact_label)
-    plot(x, s[f'{key}_ccf_integral'], 'o', color=PASSIVE, mfc='none', ms=5, mew=1.2, label='CCF integral (enclosed area)')
+    plot(x, s[f'{key}_ccf_integral'], 'o', color=PASSIVE, mfc='none', ms=5, mew=1.2,
+         label='CCF integral (enclosed area)')
     if f'{key}_ccf_integral_min_perturbation' in s:
         plot(x, s[f'{key}_ccf_integral_min_perturbation'], 's', color='tab:blue', mfc='none', ms=4, mew=1.0,
              label='CCF integral, min-perturbation frame')

@@ -112,7 +112,8 @@ def corner_periods(swimmer) -> np.ndarray:
 def _chain_seeds(swimmer, order, joint_limit, objective):
     """Seeds for chains other than one driven + one passive joint: sinusoidal drives (several drives
     travelling one way or the other) at a spread of periods around the slowest corner period, the
-    amplitude scaled so that the high-frequency passive response stays within the joint limit."""
+    amplitude scaled so that the high-frequency passive response stays within the joint limit.
+    """
     Tc = corner_period(swimmer)
     Tf = float(corner_periods(swimmer)[-1])
     tm = TransferMatrix.of(swimmer)
@@ -243,7 +244,8 @@ SYMMETRY_TOLERANCE = 1e-3   # relative size of the mean and even harmonics below
 
 def _symmetry_broken(c, joint_limit):
     """Perturbations of a half-wave symmetric drive along the symmetry-breaking directions
-    (mean and second harmonic), scaled to stay inside the joint limit; [] if c is not symmetric."""
+    (mean and second harmonic), scaled to stay inside the joint limit; [] if c is not symmetric.
+    """
     c = np.asarray(c, float)
     order = (c.size - 1) // 2
     even = np.concatenate([[c[0]], *[c[2 * k - 1:2 * k + 1] for k in range(2, order + 1, 2)]])
@@ -407,7 +409,8 @@ def _drive_dict(swimmer, c):
 
 def _fully_actuated_seeds(J, order, joint_limit):
     """Loops in shape space: for two joints circles / an ellipse (alpha1 cos, alpha2 sin); for more
-    joints travelling waves alpha_j = R sin(2 pi tau - j phi) of a few sizes and phase lags."""
+    joints travelling waves alpha_j = R sin(2 pi tau - j phi) of a few sizes and phase lags.
+    """
     m = 2 * order + 1
     lim = float(np.min(joint_limit))
     seeds = []
@@ -432,7 +435,8 @@ def optimize_fully_actuated(swimmer, fourier_order=4, joint_limit=2.0, frame=DEF
                             max_iterations=200, progress=None, should_stop=lambda: False, power=None,
                             zero_net_rotation=True) -> OptimizationResult:
     """Maximise g_x / s (soap-bubble) with every joint driven; executed at constant power `power`
-    (default: 1e-3)."""
+    (default: 1e-3).
+    """
     t0 = time.perf_counter()
     frame = check_frame(frame)
     order = int(fourier_order)
@@ -494,7 +498,8 @@ def optimize_fully_actuated(swimmer, fourier_order=4, joint_limit=2.0, frame=DEF
 def constant_power_series(swimmer, coefficients, order_out=8, n=512):
     """Re-pace a closed shape path (one series per joint, (N-1, m)) to constant power (constant
     metric speed): sample densely, compute metric arc length, re-sample at equal arc length;
-    returns the re-paced joints' Fourier coefficients (N-1, 2 order_out + 1)."""
+    returns the re-paced joints' Fourier coefficients (N-1, 2 order_out + 1).
+    """
     C = np.atleast_2d(np.asarray(coefficients, float))
     tau = np.arange(n) / n
     r, rp = fourier.evaluate_at_many(C, tau)

@@ -1,5 +1,6 @@
 """Physics core: RFT link swimmers (serial chains of N >= 2 links and the T-link) with driven and
-passive elastic joints (no ROS imports)."""
+passive elastic joints (no ROS imports).
+"""
 from . import fourier
 from .ccf import ccf, ccf_grid
 from .definition import load_swimmer, preset_names, resolve_swimmer, swimmer_from_definition

@@ -122,7 +122,8 @@ def load_swimmer(path) -> Swimmer:
 
 def resolve_swimmer(spec, **overrides) -> Swimmer:
     """'purcell' | 'tlink' (with the legacy keyword overrides of make_swimmer), a preset name
-    (four_link_j1, ...), a PATH.yaml, or definition text -> Swimmer.  ValueError with a reason."""
+    (four_link_j1, ...), a PATH.yaml, or definition text -> Swimmer.  ValueError with a reason.
+    """
     if isinstance(spec, Swimmer):
         return spec
     if isinstance(spec, dict):

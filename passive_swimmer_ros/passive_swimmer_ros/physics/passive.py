@@ -85,7 +85,8 @@ class TransferFunction:
 @dataclass(frozen=True)
 class TransferMatrix:
     """Linear response of the passive joints to the driven ones at r = 0 (SPEC 5):
-    H(s) = -(K + s M_pp(0))^-1 s M_pa(0), shape (P, A)."""
+    H(s) = -(K + s M_pp(0))^-1 s M_pa(0), shape (P, A).
+    """
 
     K: np.ndarray          # (P,) passive stiffnesses
     M_pp: np.ndarray       # (P, P)
@@ -180,7 +181,8 @@ def assemble(swimmer, drive, passive):
 
 def _block_balance(swimmer, drive, drive_prime, rp, kappa, D):
     """Harmonic-balance state at r_p: geometry (with derivatives), r_p', residual
-    R = M_pp r_p' + kappa r_p + M_pa r_a' (..., n, P) and its block Jacobian (..., n P, n P)."""
+    R = M_pp r_p' + kappa r_p + M_pa r_a' (..., n, P) and its block Jacobian (..., n P, n P).
+    """
     p = list(swimmer.passive_joints)
     P = len(p)
     rpp = np.einsum('jl,...lp->...jp', D, rp)
@@ -319,7 +321,8 @@ def simulate_chain_transient(swimmer, drive_coefficients, period, cycles=10, pas
                              atol=1e-12, points_per_cycle=200):
     """Integrate the exact passive ODE of any chain from r_p(0) = passive_0 (error-controlled DOP853).
 
-    Returns (t, r (len(t), N-1)).  An independent check of the direct limit cycle."""
+    Returns (t, r (len(t), N-1)).  An independent check of the direct limit cycle.
+    """
     from scipy.integrate import solve_ivp
     c = np.atleast_2d(np.asarray(drive_coefficients, float))
     T = float(period)

@@ -136,7 +136,8 @@ def _soa_tables(kind, lengths):
 
 def _local_soa(kind, lengths, c, kr, r, derivatives):
     """A (3, J, n), M (J, J, n), omega (U, U, n) and optionally dA (J, 3, J, n), dM (J, J, J, n)
-    for shapes r (n, J); all points-last so that every product is a plain contiguous operation."""
+    for shapes r (n, J); all points-last so that every product is a plain contiguous operation.
+    """
     S, W, theta0, _ = chain_tables(kind, lengths)
     ST, WSr, WSSr = _soa_tables(kind, lengths)
     L, J = S.shape
@@ -428,7 +429,8 @@ class Swimmer:
     def passive_rates(self, r, drive_rates) -> np.ndarray:
         """Exact passive dynamics r_p_dot = -M_pp^-1 (K r_p + M_pa r_a_dot): (..., P).
 
-        r: full shapes (..., N-1); drive_rates: the driven joints' rates (..., A)."""
+        r: full shapes (..., N-1); drive_rates: the driven joints' rates (..., A).
+        """
         r = self._check_shape(r)
         a, p = list(self.driven_joints), list(self.passive_joints)
         M = self.metric(r)
