@@ -478,7 +478,7 @@ class PatternSpec(ParamSpec):
     """A string parameter holding a regular expression (empty = none); refused if it does not compile.
 
     The bag tools match topic names with :func:`re.search` (rosbag2 uses ``std::regex_search``,
-    ECMAScript syntax: the common subset, ``.*``, ``[...]``, ``|``, ``^``, ``$``, ``\\d``, means
+    ECMAScript syntax: the common subset, ``.*``, ``[...]``, ``|``, ``^``, ``$``, a digit class, means
     the same).
     """
 

@@ -64,7 +64,8 @@ def spread_figures(cycles) -> dict:
 @dataclass(frozen=True)
 class Boundary:
     """The swimmer at a cycle boundary: time, middle-link pose, pose of the reporting frame,
-    joint angles and the energy delivered so far."""
+    joint angles and the energy delivered so far.
+    """
 
     t: float
     pose: np.ndarray

@@ -375,7 +375,8 @@ class BagRecorder(RunnableNode):
 
     def drain(self) -> int:
         """Take every message the subscriptions hold and write it (discard it while paused); returns
-        how many were written."""
+        how many were written.
+        """
         if self._paused:
             self.discarded += self._discard()
             return 0

@@ -109,7 +109,8 @@ def _domain(args) -> int:
 
 def _die_with_parent():
     """In the child before exec: default SIGINT/SIGTERM (a background shell job inherits SIGINT
-    ignored) and SIGTERM if the bring-up itself dies (Linux prctl; best effort)."""
+    ignored) and SIGTERM if the bring-up itself dies (Linux prctl; best effort).
+    """
     signal.signal(signal.SIGINT, signal.SIG_DFL)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     try:

@@ -344,7 +344,8 @@ class SwimmerSimulatorNode(RunnableNode):
 
     def _stamps(self, times) -> np.ndarray:
         """Header stamps (ns): simulation time with /clock (ours or an external one); otherwise
-        the wall ROS time at which each output is due, so stamps never lead the wall clock."""
+        the wall ROS time at which each output is due, so stamps never lead the wall clock.
+        """
         rtf = self.params.values['real_time_factor']
         if self.pub_clock is not None or self._external_clock():
             return (self.origin_ns or 0) + np.round(np.asarray(times) * 1e9).astype(np.int64)

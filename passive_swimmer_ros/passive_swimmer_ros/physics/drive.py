@@ -147,7 +147,8 @@ def _smoothstep(u):
 class Drive:
     """alpha1(t) in simulation time: ``gait`` with its phase 0 at ``t_start``, optionally blended
     from an older drive over [blend_start, blend_start + transition] (blend_start >= t_start
-    when the new gait joins at a later phase)."""
+    when the new gait joins at a later phase).
+    """
 
     def __init__(self, gait: Gait, t_start: float, previous: 'Drive | None' = None, transition: float = 0.0,
                  blend_start: float | None = None):
@@ -160,7 +161,8 @@ class Drive:
     @classmethod
     def joining(cls, gait: Gait, t: float, previous: 'Drive', transition: float) -> 'Drive':
         """The new gait joins the running drive at time t at the phase whose alpha1 and rate are
-        closest to the running drive's, then takes over over ``transition`` (C2 blend)."""
+        closest to the running drive's, then takes over over ``transition`` (C2 blend).
+        """
         a0, da0 = (float(v[0]) for v in previous(np.array([t])))
         tau = np.arange(1024) / 1024
         a, da = gait(tau * gait.period)

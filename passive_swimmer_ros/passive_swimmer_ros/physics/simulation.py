@@ -87,6 +87,7 @@ class _Chunk:
     alpha2_dot, xi_x, xi_y, xi_theta, tau1 (its rates, exact at the nodes), evaluated anywhere
     in the chunk by barycentric interpolation.  DOP853 chunks hold scipy's dense output (state).
     """
+
     __slots__ = ('t0', 'H', 't_end', 'Y', 'cheb', 'sol')
 
     def __init__(self, t0, H, Y=None, cheb=None, sol=None):
@@ -149,7 +150,8 @@ class SwimmerSim:
     def __init__(self, swimmer, pose=(0.0, 0.0, 0.0), alpha2=0.0, tolerance=1e-9,
                  integrator='collocation', nodes=48, budget=math.inf, should_stop=None):
         """``budget``: wall seconds one :meth:`advance` (one output batch) may take; beyond it, or
-        when ``should_stop()`` turns true, the integration raises :class:`IntegrationError`."""
+        when ``should_stop()`` turns true, the integration raises :class:`IntegrationError`.
+        """
         if integrator not in ('collocation', 'dop853'):
             raise ValueError(f"integrator must be collocation or dop853 (got {integrator!r})")
         self.sw = swimmer
