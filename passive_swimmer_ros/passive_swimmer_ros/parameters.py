@@ -27,7 +27,12 @@ MAX_WAYPOINTS = 1024
 """samples per period of any evaluation or published trajectory (the exact limit cycle is a dense
 Newton solve of this size: 1024 samples take under a second, 2048 four seconds, 4096 over a minute)."""
 MAX_FOURIER_ORDER = 32
-"""harmonics of a drive."""
+"""harmonics of a drive (and the optimizer's ``fourier_order``: issue 10 section 6 follows the speed
+optimum beyond order 8; 32 harmonics resolve a drive close to bang-bang against the joint limit)."""
+MAX_LINKS = 16
+"""links of a chain swimmer (N - 1 = 15 joints; the exact limit cycle is a dense solve per passive joint)."""
+STIFFNESS_RANGE = (1e-6, 1e6)
+"""torque per rad: stiffness of a passive joint (c = 1, total length 1)."""
 FREQUENCY_RANGE = (1e-9, 1e12)
 """rad/s: Bode frequencies (spans every corner frequency k / M22(0) of the stiffness range and
 every drive frequency 2 pi / T of the period range, with decades to spare)."""
@@ -90,6 +95,8 @@ class ParamSpec:
     read_only: bool = False
     max_length: int | None = None   # arrays of any length up to this (at least one value)
     odd: bool = False               # ints: odd values only; arrays: an odd count
+    min_length: int | None = None   # arrays of max_length: at least this many values (default 1)
+    paths: bool = False             # strings with choices: a PATH.yaml (or .yml) is also accepted
 
     @property
     def flag(self) -> str:
@@ -99,7 +106,9 @@ class ParamSpec:
     def allowed(self) -> str:
         """Human text of the allowed values, used in descriptors and refusal reasons."""
         if self.kind == 'string':
-            return ('one of ' + ', '.join(self.choices)) if self.choices else 'a string'
+            if not self.choices:
+                return 'a string'
+            return 'one of ' + ', '.join(self.choices) + (' or a PATH.yaml' if self.paths else '')
         if self.kind == 'bool':
             return 'true or false'
         parts = []
@@ -112,7 +121,7 @@ class ParamSpec:
             if self.length:
                 n = f'{self.length} '
             elif self.max_length:
-                n = f"an {'odd ' if self.odd else ''}count of 1 to {self.max_length} "
+                n = f"an {'odd ' if self.odd else ''}count of {self.min_length or 1} to {self.max_length} "
             else:
                 n = ''
             return f'{n}numbers' + (f', each {rng}' if rng else '')
@@ -127,6 +136,8 @@ class ParamSpec:
                 if not isinstance(value, str):
                     raise TypeError
                 v = value.strip()
+                if self.paths and v.lower().endswith(('.yaml', '.yml')):
+                    return v, None
                 if self.choices:
                     v = v.lower().replace('_', '-') if '-' in ''.join(self.choices) else v.lower()
                 if self.choices and v not in self.choices:
@@ -142,7 +153,7 @@ class ParamSpec:
                 vals = [float(v) for v in value]
                 n = len(vals)
                 if ((self.length is not None and n != self.length)
-                        or (self.max_length is not None and not 1 <= n <= self.max_length)
+                        or (self.max_length is not None and not (self.min_length or 1) <= n <= self.max_length)
                         or (self.odd and n % 2 == 0)):
                     return None, f'{name} must be {self.allowed()} (got {n} values: {vals})'
                 for v in vals:
@@ -314,9 +325,15 @@ TIME_LIMIT = ParamSpec('time_limit', 30.0, 'Wall-time budget of the gait evaluat
 
 # Inputs of the offline command-line tools (``passive-swimmer SUBCOMMAND``), per subcommand.
 CLI_PARAMS: dict[str, tuple[ParamSpec, ...]] = {
+    'swimmer': (    # the chain flags beside MODEL_PARAMS (model, evaluate, bode, ccf, optimize)
+        ParamSpec('passive', None, 'Chain: the passive joints, 1-based (the others are driven); without it every '
+                  'joint is driven.', 'double_array', lo=1, hi=MAX_LINKS - 1, max_length=MAX_LINKS - 2),
+        ParamSpec('stiffnesses', None, 'Stiffness of every passive joint, or one per joint of --passive.',
+                  'double_array', lo=STIFFNESS_RANGE[0], hi=STIFFNESS_RANGE[1], max_length=MAX_LINKS - 2),
+    ),
     'model': (
-        ParamSpec('shape', None, 'Joint angles (alpha1, alpha2) at which to evaluate (rad).', 'double_array',
-                  lo=-MAX_JOINT_ANGLE, hi=MAX_JOINT_ANGLE, length=2),
+        ParamSpec('shape', None, 'Joint angles alpha1 ... alpha{N-1} at which to evaluate (rad).', 'double_array',
+                  lo=-MAX_JOINT_ANGLE, hi=MAX_JOINT_ANGLE, max_length=MAX_LINKS - 1),
     ),
     'evaluate': (
         PERIOD,
@@ -373,25 +390,29 @@ def cli_param(command: str, name: str) -> ParamSpec:
 def _build_model_tables() -> dict[str, tuple[ParamSpec, ...]]:
     """The tables whose choices come from the physics core (a new such table joins the returned dict)."""
     from .physics.frames import DEFAULT_FRAME, FRAMES
+    from .physics.definition import preset_names
     from .physics.swimmer import SWIMMER_KINDS
     model = (
-        ParamSpec('swimmer', 'purcell', 'Swimmer geometry: purcell (three collinear links) or tlink '
-                  '(link 3 is a crossbar pinned at its midpoint, perpendicular at rest).', 'string',
-                  choices=tuple(SWIMMER_KINDS)),
-        ParamSpec('stiffness', 0.01, 'Torsional spring stiffness k of the passive joint alpha2 '
+        ParamSpec('swimmer', 'purcell', 'Swimmer: purcell (three collinear links), tlink (link 3 is a crossbar '
+                  'pinned at its midpoint, perpendicular at rest), chain (serial links of link_lengths, joint 1 '
+                  'driven, the others passive with stiffness), a preset of config/swimmers or a definition file '
+                  'PATH.yaml (a preset or file defines links, drag and every joint itself).', 'string',
+                  choices=swimmer_choices(SWIMMER_KINDS, preset_names()), paths=True),
+        ParamSpec('stiffness', 0.01, 'Torsional spring stiffness k of the passive joints '
                   '(torque per rad, in the units of the drag model; c = 1, total length 1).', 'double',
-                  lo=1e-6, hi=1e6),
+                  lo=STIFFNESS_RANGE[0], hi=STIFFNESS_RANGE[1]),
         ParamSpec('drag_ratio', 2.0, 'Resistive force theory ratio of lateral to tangential drag per '
                   'unit length (2 for slender bodies).', 'double', lo=1e-3, hi=1e3),
         ParamSpec('drag_coefficient', 1.0, 'Tangential drag force per unit length and unit speed, c.',
                   'double', lo=1e-6, hi=1e6),
-        ParamSpec('link_lengths', [1 / 3, 1 / 3, 1 / 3], 'Lengths of links 1, 2 (middle) and 3.',
-                  'double_array', lo=1e-3, hi=1e3, length=3),
+        ParamSpec('link_lengths', [1 / 3, 1 / 3, 1 / 3], 'Lengths of links 1..N (purcell and tlink: three, '
+                  'link 2 the middle one; chain: N >= 2).', 'double_array', lo=1e-3, hi=1e3,
+                  min_length=2, max_length=MAX_LINKS),
     )
     optimizer = model + (
-        ParamSpec('fourier_order', 4, 'Number of harmonics n of the drive alpha1(t) = a0 + sum_i '
-                  'a_i cos(2 pi i t/T) + b_i sin(2 pi i t/T).', 'int', lo=1, hi=8),
-        ParamSpec('joint_limit', 2.0, 'Bound on |alpha1| and |alpha2| along the whole cycle (rad).',
+        ParamSpec('fourier_order', 4, 'Number of harmonics n of each drive alpha_j(t) = a0 + sum_i '
+                  'a_i cos(2 pi i t/T) + b_i sin(2 pi i t/T).', 'int', lo=1, hi=MAX_FOURIER_ORDER),
+        ParamSpec('joint_limit', 2.0, 'Bound on every |alpha_j| along the whole cycle (rad).',
                   'double', lo=0.0, hi=MAX_JOINT_ANGLE, lo_open=True),
         ParamSpec('frame', DEFAULT_FRAME, 'Body frame in which displacement and speed are measured and '
                   'optimized.', 'string', choices=tuple(FRAMES)),
@@ -456,12 +477,29 @@ def __getattr__(name: str):
     raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
 
 
+def swimmer_choices(kinds, presets) -> tuple:
+    """The swimmer names: the physics kinds, then the presets not already among them."""
+    return tuple(kinds) + tuple(p for p in presets if p not in kinds)
+
+
+MODEL_OVERRIDES = ('link_lengths', 'drag_ratio', 'drag_coefficient', 'stiffness')
+"""MODEL_PARAMS that build a purcell, tlink or chain swimmer (a preset or file defines them itself)."""
+
+
 def model_from(values: dict):
-    """The physics Swimmer for a dict of MODEL_PARAMS values (raises ValueError with a reason)."""
-    from passive_swimmer_ros.physics import make_swimmer
-    return make_swimmer(values['swimmer'], link_lengths=tuple(values['link_lengths']),
-                        drag_ratio=values['drag_ratio'], drag_coefficient=values['drag_coefficient'],
-                        stiffness=values['stiffness'])
+    """The physics Swimmer for a dict of MODEL_PARAMS values (raises ValueError with a reason).
+
+    purcell | tlink | chain are built from link_lengths, drag and stiffness (chain: joint 1 driven,
+    every other joint passive); a preset name or PATH.yaml through ``physics.resolve_swimmer`` (its
+    definition holds the geometry, drag and joints, and the other model values are not used).
+    """
+    from passive_swimmer_ros.physics import make_swimmer, resolve_swimmer
+    name = str(values['swimmer']).strip()
+    if name.lower() in ('purcell', 'tlink', 'chain'):
+        return make_swimmer(name.lower(), link_lengths=tuple(values['link_lengths']),
+                            drag_ratio=values['drag_ratio'], drag_coefficient=values['drag_coefficient'],
+                            stiffness=values['stiffness'])
+    return resolve_swimmer(name)
 
 
 def model_error(values: dict) -> str | None:

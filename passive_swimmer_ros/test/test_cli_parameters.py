@@ -9,12 +9,22 @@ import pytest
 
 from passive_swimmer_ros import parameters as P
 from passive_swimmer_ros.cli import build_parser
+from passive_swimmer_ros.physics.definition import preset_names
 from passive_swimmer_ros.physics.frames import FRAMES
 from passive_swimmer_ros.physics.swimmer import SWIMMER_KINDS
 
 
 def test_choices_come_from_the_physics_core():
-    assert P.find(P.MODEL_PARAMS, 'swimmer').choices == tuple(SWIMMER_KINDS)
+    swimmer = P.find(P.MODEL_PARAMS, 'swimmer')
+    assert swimmer.choices[:len(SWIMMER_KINDS)] == tuple(SWIMMER_KINDS)
+    assert set(swimmer.choices) == set(SWIMMER_KINDS) | set(preset_names())
+    assert swimmer.check('four_link_j1') == ('four_link_j1', None)
+    assert swimmer.check('/some/where/Body.YAML') == ('/some/where/Body.YAML', None)
+    assert swimmer.check('fourlink')[1] and 'PATH.yaml' in swimmer.check('fourlink')[1]
+    lengths = P.find(P.MODEL_PARAMS, 'link_lengths')
+    assert lengths.check([0.5, 0.5]) == ([0.5, 0.5], None) and lengths.check([1.0])[1]
+    assert lengths.check([0.1] * P.MAX_LINKS)[1] is None and lengths.check([0.1] * (P.MAX_LINKS + 1))[1]
+    assert P.find(P.OPTIMIZER_PARAMS, 'fourier_order').hi == P.MAX_FOURIER_ORDER
     assert P.find(P.OPTIMIZER_PARAMS, 'frame').choices == tuple(FRAMES)
     assert P.OPTIMIZER_PARAMS[:len(P.MODEL_PARAMS)] == P.MODEL_PARAMS
 

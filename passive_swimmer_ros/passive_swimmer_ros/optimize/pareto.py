@@ -210,18 +210,21 @@ def _cmd_pareto(args):
 
 
 def register(subparsers):
-    """Add `pareto` to the package CLI's subparsers."""
+    """Add `pareto` to the package CLI's subparsers (flags, bounds and defaults from parameters.py)."""
+    from .. import parameters as P
+    from ..cli_contract import image_path
     p = subparsers.add_parser('pareto', help='speed-efficiency Pareto front, passive vs fully actuated',
                               description='Maximum efficiency subject to speed >= v, from the slowest point to the '
                                           'passive speed optimum, for the passive and the fully actuated swimmer.')
-    p.add_argument('--swimmer', default='purcell', choices=('purcell', 'tlink', 'both'))
-    p.add_argument('--points', type=int, default=DEFAULT_POINTS, help=f'front points, 2..{MAX_POINTS} '
-                                                                       f'(default {DEFAULT_POINTS})')
-    p.add_argument('--stiffness', type=float, default=0.01)
-    p.add_argument('--fourier-order', type=int, default=4)
-    p.add_argument('--joint-limit', type=float, default=2.0)
-    p.add_argument('--png', help='write the front as a PNG here')
+    P.add_argument(p, P.ParamSpec('swimmer', 'purcell', 'Swimmer(s) of the front.', 'string',
+                                  choices=('purcell', 'tlink', 'both')))
+    P.add_argument(p, P.ParamSpec('points', DEFAULT_POINTS, 'Points of the front.', 'int', lo=2, hi=MAX_POINTS))
+    for name in ('stiffness',):
+        P.add_argument(p, P.find(P.MODEL_PARAMS, name))
+    for name in ('fourier_order', 'joint_limit'):
+        P.add_argument(p, P.find(P.OPTIMIZER_PARAMS, name))
+    p.add_argument('--png', type=image_path, metavar='FILE', help='write the front here (format from the extension)')
     p.add_argument('--quiet', action='store_true', help='no progress on stderr')
-    p.add_argument('--json', action='store_true')
-    p.set_defaults(func=_cmd_pareto)
+    p.add_argument('--json', action='store_true', help='machine-readable output')
+    p.set_defaults(func=_cmd_pareto, prog=p.prog)
     return subparsers
