@@ -9,7 +9,8 @@ from passive_swimmer_ros.design import space
 from passive_swimmer_ros.design.space import DesignError, design_swimmer, grid, parse_vary, sample
 from passive_swimmer_ros.design.store import ResultStore, schema_for
 from passive_swimmer_ros.design.task import Task, run_task
-from passive_swimmer_ros.physics import make_swimmer
+from passive_swimmer_ros.parameters import STIFFNESS_RANGE
+from passive_swimmer_ros.physics import make_chain, make_swimmer, resolve_swimmer
 
 BASE = make_swimmer('purcell')
 SETTINGS = dict(fourier_order=1, joint_limit=2.0, frame='com-mean', waypoints=32, max_iterations=200)
@@ -46,7 +47,8 @@ def test_samples_stay_in_range_and_repeat_with_the_seed(method):
 
 @pytest.mark.parametrize('text, why', [
     ('link.4=0.2', 'links 1..3'), ('stiffness.1=0.1', 'not passive'), ('length=1', 'unknown design'),
-    ('stiffness=0', '(0, '), ('stiffness=-1', '(0, '), ('link.1=1.5', '[0.001, 0.999]'),
+    ('stiffness=0', f'({STIFFNESS_RANGE[0]:g}, '), ('stiffness=-1', f'({STIFFNESS_RANGE[0]:g}, '),
+    ('link.1=1.5', '[0.001, 0.999]'),
     ('fourier_order=2.5', 'integer'), ('fourier_order=40', 'fourier_order must be'), ('drag_ratio=abc', 'numbers'),
     ('stiffness', 'NAME=VALUES'), ('link.1=0.3:0.1:0', 'N must be'), ('stiffness=-1:1:3:log', 'log range'),
 ])
@@ -82,6 +84,41 @@ def test_link_fractions_keep_the_total_and_the_proportions_of_the_others():
     assert design_swimmer(BASE, {'drag_ratio': 3.0}).drag_ratio == 3.0
     with pytest.raises(DesignError, match='leave'):
         design_swimmer(BASE, {'link.1': 0.6, 'link.2': 0.4})
+
+
+def test_chain_designs_set_each_passive_joint_and_keep_the_driven_ones():
+    four = resolve_swimmer('four_link_j1')                  # joint 1 driven, 2 and 3 passive (k = 0.01)
+    assert space.passive_joints(four) == (2, 3) and space.passive_joints(BASE) == (2,)
+    sw = design_swimmer(four, {'stiffness.3': 0.04, 'link.1': 0.4})
+    assert sw.joints == (None, 0.01, 0.04) and sw.name == four.name and sw.kind == 'chain'
+    assert sw.link_lengths == pytest.approx((0.4, 0.2, 0.2, 0.2))
+    # 'stiffness' sets every passive joint; stiffness.J then overrides joint J whatever the dict order
+    assert design_swimmer(four, {'stiffness.2': 0.5, 'stiffness': 0.02}).joints == (None, 0.5, 0.02)
+    five = resolve_swimmer('five_link_j1_j3')
+    assert design_swimmer(five, {'stiffness': 0.3}).driven_joints == five.driven_joints
+    with pytest.raises(DesignError, match='not passive'):
+        parse_vary('stiffness.1=0.1', four)
+    with pytest.raises(DesignError, match='links 1..4'):
+        parse_vary('link.5=0.1', four)
+    assert space.base_stiffness(make_chain(4, passive=(2, 3), stiffness=(0.01, 0.04)), 'stiffness') == \
+        pytest.approx(0.02)
+    with pytest.raises(DesignError, match='no passive joint'):
+        design_swimmer(make_chain(3), {'stiffness': 0.1})
+
+
+def test_four_link_task_row_carries_every_joint():
+    four = resolve_swimmer('four_link_j1')
+    row = run_task(Task('q', four, {'stiffness.3': 0.02}, 'speed', dict(SETTINGS, max_iterations=30)))
+    assert row['status'] == 'ok', row['reason']
+    assert row['swimmer'] == four.name and row['stiffnesses'] == [0.01, 0.02]
+    assert row['driven_joints'] == [1] and row['passive_joints'] == [2, 3]
+    assert row['joint_names'] == ['alpha1', 'alpha2', 'alpha3'] and len(row['coefficients']) == 3
+    assert len(row['max_abs_alpha']) == 3
+    # the row's gait is the swimmer's: re-evaluating its drive gives its speed
+    from passive_swimmer_ros.physics import evaluate_chain
+    ev = evaluate_chain(design_swimmer(four, {'stiffness.3': 0.02}), {1: row['coefficients'][0]}, row['period'],
+                        frame='com-mean')
+    assert ev.net_speed == pytest.approx(row['speed'], rel=1e-6)
 
 
 def test_point_keys_identify_the_optimization():

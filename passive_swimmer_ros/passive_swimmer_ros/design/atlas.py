@@ -101,7 +101,12 @@ def _base_value(manifest, name):
         lengths = base['link_lengths']
         return lengths[int(name.split('.')[1]) - 1] / sum(lengths)
     if name.startswith('stiffness'):
-        return base['stiffness']
+        ks = {str(j['joint']): j['stiffness'] for j in base.get('joints', ()) if not j['driven']}
+        if name.startswith('stiffness.') and name.split('.')[1] in ks:
+            return ks[name.split('.')[1]]
+        if base.get('stiffness') is not None:
+            return base['stiffness']
+        return float(np.exp(np.mean(np.log(list(ks.values())))))
     if name == 'fourier_order':
         return manifest['settings']['fourier_order']
     return base[name]

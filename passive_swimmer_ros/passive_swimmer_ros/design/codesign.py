@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .runner import execute
-from .space import DesignError, bounds_of, check_name, check_value, is_integer, point_key
+from .space import DesignError, base_stiffness, bounds_of, check_name, check_value, is_integer, point_key
 from .task import Task
 
 DEFAULT_RANGES = {'link': (0.05, 0.9), 'drag_ratio': (1.05, 4.0)}
@@ -70,7 +70,8 @@ def parse_design(text: str, base) -> tuple[DesignAxis, ...]:
         elif name.startswith('link.'):
             lo, hi = DEFAULT_RANGES['link']
         elif name.startswith('stiffness'):
-            lo, hi = base.stiffness / STIFFNESS_SPAN, base.stiffness * STIFFNESS_SPAN
+            k0 = base_stiffness(base, name)
+            lo, hi = k0 / STIFFNESS_SPAN, k0 * STIFFNESS_SPAN
         else:
             lo, hi = DEFAULT_RANGES[name]
         lo, hi = check_value(name, lo), check_value(name, hi)
@@ -254,7 +255,7 @@ def _base_value(base, name):
         j = int(name.split('.')[1]) - 1
         return float(base.link_lengths[j] / sum(base.link_lengths))
     if name.startswith('stiffness'):
-        return float(base.stiffness)
+        return base_stiffness(base, name)
     return float(getattr(base, name))
 
 

@@ -35,9 +35,11 @@ def default_workers() -> int:
 
 @contextlib.contextmanager
 def dask_client(workers: int | None = None, scheduler: str | None = None, timeout: float = 10.0):
-    """A distributed.Client: on ``scheduler`` (tcp://HOST:PORT) or on a new LocalCluster of
-    ``workers`` single-threaded worker processes bound to 127.0.0.1 (its HTTP endpoint on a free
-    127.0.0.1 port; no dashboard unless bokeh is installed)."""
+    """A distributed.Client: on ``scheduler`` (tcp://HOST:PORT) or on a new local cluster.
+
+    The LocalCluster has ``workers`` single-threaded worker processes bound to 127.0.0.1 (its HTTP
+    endpoint on a free 127.0.0.1 port; no dashboard unless bokeh is installed).
+    """
     import dask
     from distributed import Client, LocalCluster
     for name in ('distributed', 'distributed.client', 'distributed.worker', 'distributed.nanny',

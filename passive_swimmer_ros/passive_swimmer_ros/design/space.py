@@ -3,14 +3,16 @@
 Design names (``NAME`` in ``--vary NAME=...`` and ``--design NAME``):
 
 * ``stiffness``      every passive joint's spring stiffness k (all set to the value);
-* ``stiffness.J``    the stiffness of passive joint J alone (three-link swimmers: J = 2);
+* ``stiffness.J``    the stiffness of passive joint J alone (1-based; Purcell and T-link: J = 2);
 * ``drag_ratio``     RFT lateral / tangential drag ratio;
-* ``link.J``         the length of link J as a fraction of the total length; the links not set
+* ``link.J``         the length of link J (1..N) as a fraction of the total length; the links not set
                      share the rest in their base proportions (so the total never changes);
 * ``fourier_order``  harmonics of the drive (an optimizer setting, integer).
 
 :func:`design_swimmer` is the only place that turns a base swimmer plus a design point into a
-swimmer: re-point it there when the physics core grows (N-link chains).
+swimmer.  The base is any swimmer of the physics core (purcell, tlink, an N-link chain, a preset
+or a definition file, see ``physics.resolve_swimmer``): the design keeps its kind, name and which
+joints are driven, and changes only the lengths, the drag ratio and the passive stiffnesses.
 """
 from __future__ import annotations
 
@@ -38,9 +40,18 @@ class DesignError(ValueError):
 
 
 def passive_joints(swimmer) -> tuple[int, ...]:
-    """1-based indices of the passive joints (three-link swimmers of today: joint 2)."""
-    joints = getattr(swimmer, 'passive_joints', None)
-    return tuple(int(j) for j in joints) if joints is not None else (2,)
+    """1-based indices of the passive joints (Purcell and T-link: joint 2)."""
+    return tuple(int(j) + 1 for j in swimmer.passive_joints)
+
+
+def base_stiffness(swimmer, name: str) -> float:
+    """The base swimmer's value of ``stiffness`` (their geometric mean) or ``stiffness.J``."""
+    if name.startswith('stiffness.'):
+        return float(swimmer.joints[int(name.split('.')[1]) - 1])
+    ks = swimmer.stiffness_vector
+    if not ks.size:
+        raise DesignError(f'stiffness: the {swimmer.name} swimmer has no passive joint')
+    return float(np.exp(np.log(ks).mean()))
 
 
 def link_count(swimmer) -> int:
@@ -57,9 +68,9 @@ def check_name(name: str, swimmer) -> str:
     if m.group(2):
         j = int(m.group(3))
         if m.group(2) == 'link' and not 1 <= j <= link_count(swimmer):
-            raise DesignError(f'{name}: the {swimmer.kind} swimmer has links 1..{link_count(swimmer)}')
+            raise DesignError(f'{name}: the {swimmer.name} swimmer has links 1..{link_count(swimmer)}')
         if m.group(2) == 'stiffness' and j not in passive_joints(swimmer):
-            raise DesignError(f'{name}: joint {j} of the {swimmer.kind} swimmer is not passive '
+            raise DesignError(f'{name}: joint {j} of the {swimmer.name} swimmer is not passive '
                               f'(passive joints: {", ".join(map(str, passive_joints(swimmer)))})')
     return name
 
@@ -101,19 +112,29 @@ def design_swimmer(base, point: dict):
     ``point`` maps design names to values; optimizer names (fourier_order) are ignored here.
     Raises DesignError (a ValueError) with the reason for a design that cannot be built.
     """
-    from ..physics import make_swimmer
+    from ..physics.swimmer import Swimmer
     lengths = np.asarray(base.link_lengths, float)
     total = lengths.sum()
-    stiffness = float(base.stiffness)
+    joints = list(base.joints)
     drag_ratio = float(base.drag_ratio)
     fixed = {}
-    for name, value in point.items():
-        if name == 'stiffness' or name.startswith('stiffness.'):
-            stiffness = float(value)     # three-link swimmers have one passive joint (J = 2)
+    for name, value in sorted(point.items(), key=lambda kv: kv[0] != 'stiffness'):   # 'stiffness' first
+        if name == 'stiffness':
+            if not base.passive_joints:
+                raise DesignError(f'stiffness: the {base.name} swimmer has no passive joint')
+            joints = [None if k is None else float(value) for k in joints]
+        elif name.startswith('stiffness.'):
+            j = int(name.split('.')[1])
+            if not 1 <= j <= len(joints) or joints[j - 1] is None:
+                raise DesignError(f'{name}: joint {j} of the {base.name} swimmer is not passive')
+            joints[j - 1] = float(value)
         elif name == 'drag_ratio':
             drag_ratio = float(value)
         elif name.startswith('link.'):
-            fixed[int(name.split('.')[1]) - 1] = float(value)
+            j = int(name.split('.')[1])
+            if not 1 <= j <= lengths.size:
+                raise DesignError(f'{name}: the {base.name} swimmer has links 1..{lengths.size}')
+            fixed[j - 1] = float(value)
     if fixed:
         frac = lengths / total
         free = [i for i in range(lengths.size) if i not in fixed]
@@ -128,8 +149,7 @@ def design_swimmer(base, point: dict):
             frac[i] = v
         lengths = total * frac / frac.sum()
     try:
-        return make_swimmer(base.kind, link_lengths=tuple(lengths), drag_ratio=drag_ratio,
-                            drag_coefficient=base.drag_coefficient, stiffness=stiffness)
+        return Swimmer(base.kind, tuple(lengths), drag_ratio, base.drag_coefficient, None, tuple(joints), base.name)
     except ValueError as exc:
         raise DesignError(str(exc))
 

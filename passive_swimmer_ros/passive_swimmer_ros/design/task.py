@@ -38,7 +38,7 @@ def worker_name() -> str:
 
 
 def base_row(task: Task) -> dict:
-    row = {'key': task.key, 'objective': task.objective, 'swimmer': task.base.kind}
+    row = {'key': task.key, 'objective': task.objective, 'swimmer': task.base.name}
     row.update(task.settings)
     row.update(task.point)          # a varied optimizer setting (fourier_order) overrides the fixed one
     return row
@@ -56,7 +56,8 @@ def run_task(task: Task) -> dict:
         except DesignError as exc:
             row.update(status='invalid', reason=str(exc))
             return row
-        row.update(link_lengths=list(swimmer.link_lengths), stiffnesses=[float(swimmer.stiffness)],
+        # stiffnesses: one per passive joint (passive_joints order); coefficients: one row per joint
+        row.update(link_lengths=list(swimmer.link_lengths), stiffnesses=[float(k) for k in swimmer.stiffness_vector],
                    drag_ratio=float(swimmer.drag_ratio), drag_coefficient=float(swimmer.drag_coefficient),
                    fourier_order=int(settings['fourier_order']))
         res = optimize_gait(swimmer, task.objective, **settings)
@@ -66,9 +67,9 @@ def run_task(task: Task) -> dict:
             return row
         ev = res.evaluation
         row.update(status='ok', reason='', period=float(res.period),
-                   joint_names=list(getattr(swimmer, 'joint_names', ('alpha1', 'alpha2'))),
-                   coefficients=[np.asarray(res.alpha1_coefficients, float).tolist(),
-                                 np.asarray(res.alpha2_coefficients, float).tolist()],
+                   joint_names=list(swimmer.joint_names), driven_joints=[j + 1 for j in swimmer.driven_joints],
+                   passive_joints=[j + 1 for j in swimmer.passive_joints],
+                   coefficients=np.asarray(ev.coefficients, float).tolist(),
                    speed=float(ev.speed), forward_speed=float(ev.forward_displacement / ev.period),
                    efficiency=float(ev.efficiency), average_power=float(ev.average_power),
                    energy=float(ev.energy), lighthill_efficiency=float(ev.lighthill_efficiency),
