@@ -14,6 +14,7 @@ import signal
 import sys
 import time
 
+from .. import parameters as P
 from ..parameters import OPTIMIZER_PARAMS
 
 _SPECS = {p.name: p for p in OPTIMIZER_PARAMS}
@@ -118,10 +119,8 @@ def _add_common(p):
     add_swimmer_args(p)
     g = p.add_argument_group('optimizer (fixed for every design)')
     for name in ('fourier_order', 'joint_limit', 'waypoints', 'max_iterations'):
-        spec = _SPECS[name]
-        default = 100 if name == 'waypoints' else spec.default
-        g.add_argument('--' + name.replace('_', '-'), type=int if spec.kind == 'int' else float, default=default,
-                       help=f'{spec.description} (default {default})')
+        spec = _SPECS[name]          # type, bounds and help from parameters.py (refused at parse time)
+        P.add_argument(g, spec, default=100 if name == 'waypoints' else spec.default)
     c = p.add_argument_group('cluster')
     c.add_argument('--workers', type=int, help='worker processes of the embedded local Dask cluster '
                    '(default: one per core)')
@@ -314,7 +313,10 @@ def main(argv=None) -> int:
     parser = _Parser(prog='passive-swimmer')
     sub = parser.add_subparsers(dest='command', parser_class=_Parser)
     register(sub)
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:        # a refused flag (one line already printed) or --help
+        return exc.code if isinstance(exc.code, int) else 0
     if not getattr(args, 'func', None):
         parser.print_usage(sys.stderr)
         return 2
