@@ -36,8 +36,10 @@ def _spec(*vary, objectives=('speed',)):
 
 
 def test_sweep_rows_and_the_stiffness_scaling_of_the_optimum(client, tmp_path):
-    """The passive dynamics depend on k T only: doubling k halves the optimal period of the same gait
-    shape and doubles the optimal speed (paper, sec. VI-C); efficiency g_x / E halves (E ~ 1 / T)."""
+    """The passive dynamics depend on k T only: doubling k halves the optimal period of the same gait.
+
+    Same gait shape, doubled optimal speed (paper, sec. VI-C); efficiency g_x / E halves (E ~ 1 / T).
+    """
     spec = _spec('stiffness=0.01,0.02', 'link.1=0.3', 'link.2=0.4,0.8', objectives=('speed', 'efficiency'))
     s = run_sweep(spec, str(tmp_path / 'sw'), client=client)
     assert (s.computed, s.skipped, s.failed) == (4, 0, 4)      # link.1 + link.2 = 1.1: invalid
