@@ -482,7 +482,8 @@ def cmd_optimize(args):
                 for label, key in (('drive', 'drive_coefficients'), ('passive', 'passive_coefficients')):
                     for j, c in d[key].items():
                         print(f'{label} joint {j}: {_fmt(c)}')
-            print_table(d, ['alpha1_coefficients', 'alpha2_coefficients', 'period', 'displacement', 'speed',
+            three = ['alpha1_coefficients', 'alpha2_coefficients'] if sw.joint_count == 2 else []
+            print_table(d, three + ['period', 'displacement', 'speed',
                             'energy', 'average_power', 'efficiency', 'path_length', 'lighthill_efficiency',
                             'max_abs_alpha', 'max_abs_torque', 'iterations', 'evaluations', 'wall_time',
                             'displacement_per_path_length', 'g_x', 's', 'power', 'speed_at_power',
