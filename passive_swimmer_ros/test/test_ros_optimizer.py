@@ -8,6 +8,7 @@ import time
 import numpy as np
 import pytest
 
+from passive_swimmer_ros.parameters import MAX_FOURIER_ORDER
 from ros_helpers import NodeProcess, RosClient, assert_clean_exit, new_domain
 
 pytestmark = pytest.mark.ros
@@ -45,7 +46,7 @@ def test_parameters_have_descriptors_and_bad_values_are_refused(optimizer):
         assert by[n].additional_constraints, n
     assert by['stiffness'].floating_point_range[0].to_value > 0
     assert by['fourier_order'].integer_range[0].from_value == 1
-    assert by['fourier_order'].integer_range[0].to_value == 8
+    assert by['fourier_order'].integer_range[0].to_value == MAX_FOURIER_ORDER
     assert by['waypoints'].integer_range[0].from_value == 16
     assert by['joint_limit'].floating_point_range[0].to_value == pytest.approx(np.pi)
 
@@ -56,7 +57,7 @@ def test_parameters_have_descriptors_and_bad_values_are_refused(optimizer):
         ({'frame': 'lab'}, 'com-mean'),
         ({'link_lengths': [0.3, -0.3, 0.3]}, 'link_lengths'),
         ({'link_lengths': [0.3, 0.3]}, 'link_lengths'),
-        ({'fourier_order': 9}, 'fourier_order'),
+        ({'fourier_order': MAX_FOURIER_ORDER + 1}, 'fourier_order'),
         ({'joint_limit': 4.0}, 'joint_limit'),
         ({'waypoints': 8}, 'waypoints'),
     ]
