@@ -1,10 +1,18 @@
 """gait_optimizer node: serves the passive-swimmer gait optimizer over ROS 2.
 
-Services (std_srvs/srv/Trigger), run with the node's current parameters:
+Typed interfaces (passive_swimmer_interfaces; fields: swimmer, objective, stiffness,
+fourier_order, joint_limit -- empty / 0 = the node's parameter; a request never changes the
+node's parameters):
+  ~/optimize        srv/OptimizeGait: one optimization, the result in the response
+  ~/optimize_gait   action/OptimizeGait: feedback per optimizer iteration (iteration, objective,
+                    stage), cancel honoured between iterations (the result says 'cancelled')
+Services (std_srvs/srv/Trigger), thin wrappers of the same path with the node's parameters:
   ~/optimize_speed, ~/optimize_efficiency, ~/optimize_fully_actuated
-The optimization runs in a worker thread; the node keeps answering parameter requests and other
-service calls meanwhile.  A call that arrives while an optimization runs is NOT queued: it gets
-success=false and a message starting with 'busy:' at once.
+One optimization runs at a time, in a worker thread; the node keeps answering parameter requests
+and other calls meanwhile.  Nothing is queued: a service call that arrives while an optimization
+runs gets success=false and a message starting with 'busy:' at once; an action goal is rejected
+(GoalResponse.REJECT; the reason, starting with 'busy:', is logged, since a goal response
+carries no text).
 
 Results, latched (RELIABLE, TRANSIENT_LOCAL, depth 1), replaced after each successful run:
   ~/optimal_gait          trajectory_msgs/JointTrajectory: one period, joints [alpha1, alpha2],
@@ -26,21 +34,24 @@ import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 
-import numpy as np
-from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
 from std_srvs.srv import Trigger
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from trajectory_msgs.msg import JointTrajectory
 
 from passive_swimmer_ros.codec import dumps
+from passive_swimmer_interfaces.action import OptimizeGait as OptimizeGaitAction
+from passive_swimmer_interfaces.srv import OptimizeGait
 from passive_swimmer_ros.nodes.diagnostics import ERROR, OK, WARN, status_message
+from passive_swimmer_ros.nodes.optimize_interface import (feedback, fill_result, joint_trajectory, optimizer_arguments,
+                                                          request_parameters)
 from passive_swimmer_ros.nodes.qos import LATCHED_QOS, SERVICE_QOS, STREAM_QOS
 from passive_swimmer_ros.nodes.ros_parameters import ParameterSet, format_parameters
 from passive_swimmer_ros.nodes.runner import RunnableNode, run_node
 from passive_swimmer_ros.optimize import optimize_gait
-from passive_swimmer_ros.parameters import OPTIMIZER_PARAMS, model_error, model_from
+from passive_swimmer_ros.parameters import OPTIMIZER_PARAMS, model_error
 
 NODE_NAME = 'gait_optimizer'
 
@@ -50,18 +61,18 @@ OBJECTIVES = {'optimize_speed': 'speed', 'optimize_efficiency': 'efficiency',
 USAGE = f"""usage: gait_optimizer [--ros-args -p NAME:=VALUE ... --params-file FILE -r OLD:=NEW]
 
 ROS 2 node '{NODE_NAME}': optimal gaits of a three-link swimmer with a passive elastic joint.
+Service ~/optimize (passive_swimmer_interfaces/srv/OptimizeGait) and action ~/optimize_gait
+  (passive_swimmer_interfaces/action/OptimizeGait: feedback per iteration, cancel): request fields
+  swimmer, objective, stiffness, fourier_order, joint_limit (empty / 0 = the node's parameter).
 Services (std_srvs/srv/Trigger): ~/optimize_speed, ~/optimize_efficiency, ~/optimize_fully_actuated
-  (a call during a running optimization answers success=false 'busy: ...' at once).
+  (the same path with the node's parameters).
+One optimization at a time: a service call meanwhile answers success=false 'busy: ...' at once,
+  an action goal is rejected (reason logged).
 Latched results: ~/optimal_gait (trajectory_msgs/JointTrajectory), ~/fourier_coefficients
   (std_msgs/Float64MultiArray), ~/summary (diagnostic_msgs/DiagnosticStatus).
 Progress: ~/progress (std_msgs/String, JSON per iteration).
 Parameters:
 {format_parameters(OPTIMIZER_PARAMS)}"""
-
-
-def _duration(t: float) -> Duration:
-    ns = int(round(t * 1e9))
-    return Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
 def _flatten(d: dict) -> dict:
@@ -82,21 +93,7 @@ def _article(word: str) -> str:
 
 def trajectory_message(joint_names, t, r, r_dot, period, stamp) -> JointTrajectory:
     """One period as a JointTrajectory; the endpoint t = T (= first point) is always included."""
-    t = np.asarray(t, float)
-    r = np.asarray(r, float)
-    r_dot = np.asarray(r_dot, float)
-    if t[-1] < period * (1 - 1e-9):
-        t = np.append(t, period)
-        r = np.vstack([r, r[:1]])
-        r_dot = np.vstack([r_dot, r_dot[:1]])
-    msg = JointTrajectory()
-    msg.header.stamp = stamp
-    msg.joint_names = list(joint_names)
-    for tk, rk, vk in zip(t, r, r_dot):
-        msg.points.append(JointTrajectoryPoint(positions=[float(x) for x in rk],
-                                               velocities=[float(x) for x in vk],
-                                               time_from_start=_duration(float(tk))))
-    return msg
+    return joint_trajectory(joint_names, t, r, r_dot, period, stamp)
 
 
 def coefficients_message(alpha1, alpha2, period, joint_names) -> Float64MultiArray:
@@ -143,54 +140,149 @@ class GaitOptimizerNode(RunnableNode):
             self._trigger_services.append(self.create_service(
                 Trigger, '~/' + srv, self._make_callback(objective), qos_profile=SERVICE_QOS,
                 callback_group=self._services_group))
+        self.srv_optimize = self.create_service(OptimizeGait, '~/optimize', self._on_optimize,
+                                                qos_profile=SERVICE_QOS, callback_group=self._services_group)
+        self.action_server = ActionServer(
+            self, OptimizeGaitAction, '~/optimize_gait', self._execute_goal, goal_callback=self._on_goal,
+            cancel_callback=self._on_cancel, callback_group=self._services_group,
+            goal_service_qos_profile=SERVICE_QOS, result_service_qos_profile=SERVICE_QOS,
+            cancel_service_qos_profile=SERVICE_QOS)
         self.get_logger().info(
-            f'ready: services {", ".join("~/" + s for s in OBJECTIVES)}; swimmer '
-            f'{self.params.values["swimmer"]}, stiffness {self.params.values["stiffness"]:g}')
+            f'ready: services ~/optimize, {", ".join("~/" + s for s in OBJECTIVES)}, action ~/optimize_gait; '
+            f'swimmer {self.params.values["swimmer"]}, stiffness {self.params.values["stiffness"]:g}')
 
-    # ---------------------------------------------------------------- services
+    # ---------------------------------------------------------------- one optimization at a time
+    def _busy_reason(self) -> str:
+        b = dict(self._busy)
+        elapsed = time.monotonic() - b.get('start', time.monotonic())
+        return (f"busy: {_article(b.get('objective', 'previous'))} optimization has been running for "
+                f"{elapsed:.1f} s (iteration {b.get('iteration', 0)}); this request was "
+                f"not queued - call again when it has finished (~/summary updates)")
+
+    def _claim(self, objective: str) -> bool:
+        """Take the one optimizer slot (non-blocking); the caller must _release() it."""
+        if not self._lock.acquire(blocking=False):
+            return False
+        self._busy = {'objective': objective, 'start': time.monotonic(), 'iteration': 0}
+        return True
+
+    def _release(self) -> None:
+        self._busy = {}
+        self._lock.release()
+
+    def _run(self, request, on_progress=None, should_stop=None):
+        """Validate ``request`` against the node's parameters, optimize in the worker thread, publish
+        the latched results.  Returns (ok, message, result or None, values or None, cancelled).
+        The slot must be claimed; never raises."""
+        try:
+            values = request_parameters(request, self.params.snapshot(), optimizer_params_error)
+            swimmer, kwargs = optimizer_arguments(values)
+        except ValueError as exc:
+            return False, f'refused: {exc}', None, None, False
+        objective = values['objective']
+        self._busy['objective'] = objective
+        self.get_logger().info(f'{objective} optimization started: {self._describe(values)}')
+        stop = should_stop or (lambda: False)
+
+        def should_stop_now() -> bool:
+            return self.stop_event.is_set() or stop()
+        future = self._pool.submit(self._optimize, swimmer, kwargs, values, on_progress, should_stop_now)
+        ok, message, res, cancelled = future.result()   # this executor thread waits; others keep serving
+        if self.context.ok():       # (one severity per call site: rclpy refuses to mix them)
+            if ok:
+                self.get_logger().info(f'{objective}: {message}')
+            elif cancelled:
+                self.get_logger().warning(f'{objective}: {message}')
+            else:
+                self.get_logger().error(f'{objective}: {message}')
+        return ok, message, res, values, cancelled
+
+    # ---------------------------------------------------------------- Trigger services (thin wrappers)
     def _make_callback(self, objective: str):
         def callback(request, response):
             return self._serve(objective, response)
         return callback
 
     def _serve(self, objective: str, response):
-        if not self._lock.acquire(blocking=False):
-            b = dict(self._busy)
-            elapsed = time.monotonic() - b.get('start', time.monotonic())
+        if not self._claim(objective):
             response.success = False
-            response.message = (f"busy: {_article(b.get('objective', 'previous'))} optimization has been running for "
-                                f"{elapsed:.1f} s (iteration {b.get('iteration', 0)}); this request was "
-                                f"not queued - call again when it has finished (~/summary updates)")
+            response.message = self._busy_reason()
             self.get_logger().warning(f'{objective} request refused: optimizer busy')
             return response
         try:
-            self._busy = {'objective': objective, 'start': time.monotonic(), 'iteration': 0}
-            params = self.params.snapshot()
-            try:
-                sw = model_from(params)
-            except ValueError as exc:
-                response.success = False
-                response.message = f'bad swimmer model: {exc}'
-                return response
-            self.get_logger().info(f'{objective} optimization started: {self._describe(params)}')
-            future = self._pool.submit(self._optimize, sw, objective, params)
-            ok, message = future.result()   # this executor thread waits; the others keep serving
-            response.success = ok
-            response.message = message
-            if self.context.ok():
-                (self.get_logger().info if ok else self.get_logger().error)(f'{objective}: {message}')
-            return response
+            ok, message, _, _, _ = self._run(OptimizeGait.Request(objective=objective))
         finally:
-            self._busy = {}
-            self._lock.release()
+            self._release()
+        response.success = ok
+        response.message = message
+        return response
+
+    # ---------------------------------------------------------------- ~/optimize (typed service)
+    def _on_optimize(self, request, response):
+        objective = str(request.objective).strip() or 'unknown'
+        if not self._claim(objective):
+            self.get_logger().warning(f'~/optimize {objective} request refused: optimizer busy')
+            return fill_result(response, None, message=self._busy_reason())
+        try:
+            ok, message, res, values, cancelled = self._run(request)
+        finally:
+            self._release()
+        return self._fill(response, ok, message, res, values, cancelled)
+
+    def _fill(self, target, ok, message, res, values, cancelled):
+        stamp = self.get_clock().now().to_msg()
+        if cancelled:
+            fill_result(target, res, values, message=message, cancelled=True)
+        elif res is None or res.evaluation is None:
+            fill_result(target, None, values, message=message)
+        else:
+            fill_result(target, res, values, message=message, stamp=stamp)
+        target.success = bool(ok)           # not converged: the gait is there, success false
+        target.message = message
+        return target
+
+    # ---------------------------------------------------------------- ~/optimize_gait (action)
+    def _on_goal(self, goal_request):
+        """Accept a goal only when the optimizer is free (it then holds the slot until it ends)."""
+        objective = str(goal_request.objective).strip() or 'unknown'
+        if not self._claim(objective):
+            self.get_logger().warning(f'~/optimize_gait goal ({objective}) rejected: {self._busy_reason()}')
+            return GoalResponse.REJECT
+        return GoalResponse.ACCEPT
+
+    def _on_cancel(self, goal_handle):
+        self.get_logger().info('~/optimize_gait: cancel requested')
+        return CancelResponse.ACCEPT
+
+    def _execute_goal(self, goal_handle):
+        try:
+            def on_progress(it, value, message=''):
+                try:
+                    goal_handle.publish_feedback(feedback(OptimizeGaitAction.Feedback, it, value, message))
+                except Exception:  # noqa: BLE001 - goal finished / context shutting down
+                    pass
+            ok, message, res, values, cancelled = self._run(goal_handle.request, on_progress,
+                                                            lambda: goal_handle.is_cancel_requested)
+        finally:
+            self._release()
+        result = self._fill(OptimizeGaitAction.Result(), ok, message, res, values, cancelled)
+        if cancelled and goal_handle.is_cancel_requested:
+            goal_handle.canceled()
+        elif ok:
+            goal_handle.succeed()
+        else:
+            goal_handle.abort()
+        return result
 
     @staticmethod
     def _describe(p: dict) -> str:
-        return (f"swimmer {p['swimmer']}, stiffness {p['stiffness']:g}, drag_ratio {p['drag_ratio']:g}, "
+        stiffness = p['stiffness']
+        k = ', '.join(f'{x:g}' for x in stiffness) if isinstance(stiffness, (list, tuple)) else f'{stiffness:g}'
+        return (f"swimmer {p['swimmer']}, stiffness {k}, drag_ratio {p['drag_ratio']:g}, "
                 f"fourier_order {p['fourier_order']}, joint_limit {p['joint_limit']:g} rad, "
                 f"frame {p['frame']}")
 
-    def _progress(self, objective: str, start: float):
+    def _progress(self, objective: str, start: float, extra=None):
         def progress(it, value, message=''):
             self._busy['iteration'] = int(it)
             payload = {'objective': objective, 'iteration': int(it), 'value': float(value),
@@ -199,37 +291,43 @@ class GaitOptimizerNode(RunnableNode):
                 self.pub_progress.publish(String(data=dumps(payload)))
             except Exception:  # noqa: BLE001 - context shutting down
                 pass
+            if extra is not None:
+                extra(it, value, message)
         return progress
 
-    def _optimize(self, sw, objective: str, params: dict) -> tuple[bool, str]:
-        """Worker thread: run the optimizer, publish the results; never raises."""
+    def _optimize(self, sw, kwargs: dict, params: dict, on_progress, should_stop):
+        """Worker thread: run the optimizer, publish the results; never raises.
+
+        Returns (ok, message, result or None, cancelled)."""
         start = time.monotonic()
+        objective = kwargs['objective']
         try:
-            res = optimize_gait(sw, objective=objective, fourier_order=params['fourier_order'],
-                                joint_limit=params['joint_limit'], frame=params['frame'],
-                                waypoints=params['waypoints'], max_iterations=params['max_iterations'],
-                                progress=self._progress(objective, start), should_stop=self.stop_event.is_set)
+            res = optimize_gait(sw, progress=self._progress(objective, start, on_progress),
+                                should_stop=should_stop, **kwargs)
         except ValueError as exc:
             msg = f'refused: {exc}'
             self._publish_failure(objective, params, msg)
-            return False, msg
+            return False, msg, None, False
         except Exception as exc:  # noqa: BLE001 - a bug in the optimizer must not kill the node
             self.get_logger().error(f'optimizer raised {type(exc).__name__}: {exc}')
             msg = f'optimizer error: {type(exc).__name__}: {exc}'
             self._publish_failure(objective, params, msg)
-            return False, msg
+            return False, msg, None, False
         if self.stop_event.is_set():
-            return False, 'cancelled: node shutting down'
+            return False, 'cancelled: node shutting down', res, True
+        if not res.success and res.message == 'cancelled':
+            return False, (f'cancelled after {res.iterations} iterations, {time.monotonic() - start:.2f} s '
+                           f'(the latched results are unchanged)'), res, True
         if not res.success:
             self._publish_summary(objective, params, res, f'failed: {res.message}', ERROR)
-            return False, f'failed: {res.message}'
+            return False, f'failed: {res.message}', res, False
         level = OK if res.converged else WARN
         message = res.message if res.converged else f'not converged: {res.message}'
         self._publish_result(objective, params, res, message, level)
         if not res.converged:
             return False, (f'{message}; the best gait found is published (~/summary level WARN, '
-                           f'converged false): raise max_iterations for an optimum')
-        return True, message
+                           f'converged false): raise max_iterations for an optimum'), res, False
+        return True, message, res, False
 
     # ---------------------------------------------------------------- publishing
     def _publish_result(self, objective, params, res, message, level):
