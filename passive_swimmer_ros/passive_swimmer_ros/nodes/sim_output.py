@@ -3,6 +3,12 @@
 One output step is one row per topic (joint_states; pose and odom every ``pose_every`` steps;
 markers every ``marker_every`` steps; /clock when a clock publisher is given).  Rows are filled
 with numpy (:class:`~passive_swimmer_ros.nodes.cdr.CdrBatch`) and published as serialized bytes.
+
+Lossless flat-out runs: :meth:`SimOutput.publish` can publish a batch in windows of at most
+``ACK_WINDOW`` messages per topic and, after each window, wait until every reliable subscriber
+has acknowledged it (``wait_acked``: rclpy ``Publisher.wait_for_all_acked``).  The publishers'
+history (``qos.STREAM_QOS``, KEEP_LAST 1000) then never overwrites a message a subscriber has
+not received, and the run goes as fast as the slowest subscriber takes messages.
 """
 from __future__ import annotations
 
@@ -20,6 +26,8 @@ from passive_swimmer_ros.physics.reconstruction import se2_compose
 
 LINK_COLORS = ((0.20, 0.45, 0.90), (0.55, 0.55, 0.55), (0.95, 0.55, 0.10))  # driven, middle, passive
 LINK_WIDTH = 0.02
+ACK_WINDOW = 250
+"""Messages per topic between two acknowledgement waits (well under the publishers' depth 1000)."""
 STAMP = {'sec': ('header.stamp.sec', 'i4'), 'nsec': ('header.stamp.nanosec', 'u4')}
 
 
@@ -107,20 +115,35 @@ class SimOutput:
                 rows['markers'] = self.markers.fill(idx.size, **vals)
         return rows
 
-    def publish(self, rows: dict, publishers: dict) -> int:
-        """Publish the rows (topic by topic, each in time order); returns the message count."""
+    def publish(self, rows: dict, publishers: dict, wait_acked=None) -> int:
+        """Publish the rows; returns the message count.
+
+        Without ``wait_acked`` every topic is published in one go (in time order).  With it, the
+        batch is cut into windows of at most ACK_WINDOW steps (every topic's rows of the same
+        stretch of time together) and ``wait_acked(publisher)`` is called for each publisher
+        after each window: it returns when the subscribers have acknowledged everything.
+        """
+        keys = [k for k in ('clock', 'js', 'pose', 'odom', 'markers')
+                if rows.get(k) is not None and publishers.get(k) is not None and rows[k].shape[0]]
+        if not keys:
+            return 0
+        windows = 1 if wait_acked is None else -(-max(rows[k].shape[0] for k in keys) // ACK_WINDOW)
+        parts = {k: np.array_split(rows[k], windows) if windows > 1 else [rows[k]] for k in keys}
         count = 0
-        for key in ('clock', 'js', 'pose', 'odom', 'markers'):
-            arr = rows[key]
-            pub = publishers.get(key)
-            if arr is None or pub is None or not arr.shape[0]:
-                continue
-            fn = raw_publisher(pub)
-            if arr.shape[0] == 1:
-                fn(arr.tobytes())
-            else:
-                b = arr.tobytes()
-                size = arr.shape[1]
-                deque(map(fn, [b[i:i + size] for i in range(0, len(b), size)]), maxlen=0)
-            count += arr.shape[0]
+        for w in range(windows):
+            for key in keys:
+                arr = parts[key][w]
+                if not arr.shape[0]:
+                    continue
+                fn = raw_publisher(publishers[key])
+                if arr.shape[0] == 1:
+                    fn(arr.tobytes())
+                else:
+                    b = arr.tobytes()
+                    size = arr.shape[1]
+                    deque(map(fn, [b[i:i + size] for i in range(0, len(b), size)]), maxlen=0)
+                count += arr.shape[0]
+            if wait_acked is not None:
+                for key in keys:
+                    wait_acked(publishers[key])
         return count

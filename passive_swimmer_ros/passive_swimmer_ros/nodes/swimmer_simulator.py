@@ -33,6 +33,7 @@ reason; a new gait or ~/reset starts again from the initial pose.
 """
 from __future__ import annotations
 
+import os
 import re
 import sys
 import threading
@@ -45,6 +46,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.duration import Duration
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
@@ -53,7 +55,7 @@ from visualization_msgs.msg import MarkerArray
 
 from passive_swimmer_ros.analysis.cycles import Boundary, CycleLog
 from passive_swimmer_ros.nodes.diagnostics import ERROR, OK, WARN, status_message
-from passive_swimmer_ros.nodes.pacing import Pacer
+from passive_swimmer_ros.nodes.pacing import Pacer, fast_ack_profile
 from passive_swimmer_ros.nodes.qos import INPUT_QOS, LATCHED_QOS, STREAM_QOS
 from passive_swimmer_ros.nodes.ros_parameters import ParameterSet, format_parameters
 from passive_swimmer_ros.nodes.runner import RunnableNode, run_node
@@ -65,6 +67,7 @@ from passive_swimmer_ros.physics.drive import Drive, Gait, GaitError, gait_from_
 from passive_swimmer_ros.physics.simulation import ALPHA2, ENERGY, POSE, IntegrationError, SwimmerSim
 
 NODE_NAME = 'swimmer_simulator'
+ACK_POLL = Duration(seconds=0.1)   # flat out: how often a wait for acknowledgements looks at the stop request
 FRAME_ID = re.compile(r'^[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*$')
 
 def divisor_steps(rate: float, sub_rate: float, name: str) -> tuple[int, str | None]:
@@ -304,10 +307,20 @@ class SwimmerSimulatorNode(RunnableNode):
                     delay = due - time.monotonic()
                     if delay > 0:
                         time.sleep(delay)
-            self.published += self.output.publish(rows, self._output_publishers())
+            flat_out = due is None and not self._external_clock()
+            self.published += self.output.publish(rows, self._output_publishers(),
+                                                  self._wait_acked if flat_out else None)
             self.t_last = float(times[-1])
             self.k_next += len(times)
             self._cycles(self.t_last)
+
+    def _wait_acked(self, publisher) -> None:
+        """Flat out: block until every reliable subscriber of ``publisher`` has acknowledged all it
+        was sent (so the publisher's KEEP_LAST history never drops a message one of them has not
+        received); returns at once with nobody listening, and on a stop request."""
+        while not self.stop_event.is_set():
+            if publisher.get_subscription_count() == 0 or publisher.wait_for_all_acked(ACK_POLL):
+                return
 
     def _next_batch(self):
         """Output times to publish next, and the wall time they are due (None = now)."""
@@ -600,6 +613,9 @@ class SwimmerSimulatorNode(RunnableNode):
 
 
 def main(args=None) -> int:
+    # prompt acknowledgements for the flat-out pacing (pacing.fast_ack_profile); a profile file
+    # the user chose is kept
+    os.environ.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', fast_ack_profile())
     return run_node(NODE_NAME, lambda _argv: SwimmerSimulatorNode(), args, usage=USAGE)
 
 
