@@ -302,7 +302,8 @@ def build_parser():
     o.add_argument('--json', action='store_true')
     o.set_defaults(func=cmd_optimize)
 
-    for module in ('passive_swimmer_ros.analysis.cli', 'passive_swimmer_ros.bag.cli'):
+    for module in ('passive_swimmer_ros.analysis.cli', 'passive_swimmer_ros.bag.cli',
+                   'passive_swimmer_ros.sim.cli'):
         try:
             mod = __import__(module, fromlist=['register'])
         except ImportError:
