@@ -9,6 +9,10 @@
 3. Real time (real_time_factor 1, 100 Hz): joint_states inter-arrival times and latency
    (receive time - header stamp) at a subscriber: p50 / p99.
 4. gait_optimizer ~/optimize_speed round trip (client side) vs the optimizer's own wall time.
+5. `passive-swimmer simulate` (no ROS, no DDS): the same swim written straight to a bag, sim s per
+   wall s and per CPU s of the process.
+Flat out with a subscriber: the subscriber is reliable KEEP_ALL (it keeps what it has not taken),
+so the simulator's acknowledgement pacing makes it lossless; received/published is printed.
 Every process runs on loopback (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) in domain
 PSR_BENCH_DOMAIN (default: a free one of the test range, claimed with a lock file).
 """
@@ -78,7 +82,7 @@ def bench_integrator(sw, res, sim_seconds=300.0):
     return out
 
 
-def bench_flat_out(msg, period, cycles, extra=(), subscribe=True):
+def bench_flat_out(msg, period, cycles, extra=(), subscribe=None):
     from diagnostic_msgs.msg import DiagnosticStatus
     from sensor_msgs.msg import JointState
     from trajectory_msgs.msg import JointTrajectory
@@ -92,11 +96,12 @@ def bench_flat_out(msg, period, cycles, extra=(), subscribe=True):
                 def on_js(raw):
                     arrivals.append(time.monotonic())
                     stamps.append(raw[4:12])       # CDR: 4 bytes encapsulation, then stamp sec, nanosec
-                cl.node.create_subscription(JointState, 'joint_states', on_js, STREAM_QOS, raw=True)
+                cl.node.create_subscription(JointState, 'joint_states', on_js, subscribe, raw=True)
             pub = cl.node.create_publisher(JointTrajectory, 'gait', LATCHED_QOS)
             cl.spin_until(lambda: pub.get_subscription_count() > 0 and status, 30, 'simulator', proc)
             pub.publish(msg)
-            cl.spin_until(lambda: status_of(status).get('state') in ('finished', 'failed'), 120, 'finished', proc)
+            cl.spin_until(lambda: status and status_of(status[-1:]).get('state') in ('finished', 'failed'), 600,
+                          'finished', proc)
             cl.spin_for(0.5)
             st = status_of(status)
             if st['state'] != 'finished':
@@ -192,16 +197,21 @@ def main():
           f"DOP853 (scipy solve_ivp, rtol 1e-9, same right-hand side) {integ['dop853']:.1f}")
 
     cycles = int(np.ceil(600.0 / period))
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    keep_all = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.VOLATILE)
     for label, extra, sub in (
-            ('joint_states, pose, odom at 100 Hz, markers 10 Hz, no subscriber', (), False),
+            ('joint_states, pose, odom at 100 Hz, markers 10 Hz, no subscriber', (), None),
             ('joint_states at 100 Hz, pose/odom/markers 10 Hz (pose_rate:=10), no subscriber',
-             ('-p', 'pose_rate:=10.0'), False),
-            ('joint_states, pose, odom at 100 Hz, markers 10 Hz, a joint_states subscriber', (), True)):
+             ('-p', 'pose_rate:=10.0'), None),
+            ('joint_states, pose, odom at 100 Hz, markers 10 Hz, one reliable KEEP_ALL joint_states subscriber '
+             '(Python, this process)', (), keep_all),
+            ('same, the subscriber KEEP_LAST 1000 (it drops what it cannot take in time)', (), STREAM_QOS)):
         r = bench_flat_out(msg, period, cycles, extra, sub)
         line = (f"[2] flat out ({label}): {r['sim_seconds']:.0f} sim s, node {r['rtf_node']:.0f}x real time "
                 f"overall (incl. the integrated transient), {r['rtf_recent']:.0f}x steady, {r['published']} messages")
         if 'received' in r:
-            line += (f"; subscriber {r['rtf_subscriber']:.0f}x, received {r['received']}/{r['expected']} "
+            line += (f"; subscriber {r['rtf_subscriber']:.0f}x, received/published {r['received']}/{r['expected']} "
                      f"joint_states")
         print(line, flush=True)
 
@@ -217,7 +227,35 @@ def main():
     print("[4] ~/optimize_speed round trip: " + ', '.join(f'{r:.3f} s' for r in rtts)
           + " (optimizer's own wall time " + ', '.join(f'{w:.3f} s' for w in walls)
           + f"; overhead median {np.median(np.array(rtts) - np.array(walls)) * 1e3:.1f} ms); "
-          f"success {all(x[2] for x in sv)}")
+          f"success {all(x[2] for x in sv)}", flush=True)
+
+    for label, pose_rate in (('joint_states, pose, odom, /clock at 100 Hz, markers 10 Hz', 0.0),
+                             ('joint_states, /clock at 100 Hz, pose/odom/markers 10 Hz', 10.0)):
+        run, cpu, size = bench_simulate(res, cycles, pose_rate)
+        print(f"[5] passive-swimmer simulate ({label}): {run.sim_seconds:.0f} sim s, {run.message_count} messages, "
+              f"{size / 1e6:.0f} MB in {run.wall_seconds:.2f} s wall = {run.real_time_factor:.0f}x real time; "
+              f"{run.sim_seconds / cpu:.0f} sim s per CPU s of this process (load average {os.getloadavg()[0]:.2f})",
+              flush=True)
+
+
+def bench_simulate(res, cycles, pose_rate=0.0):
+    import shutil
+    import tempfile
+
+    from passive_swimmer_ros.physics.drive import gait_from_samples
+    from passive_swimmer_ros.sim.offline import simulate_to_bag
+    sw = res.evaluation.swimmer
+    t, r, _ = res.sample(100)
+    gait = gait_from_samples(list(sw.joint_names), t, r)
+    tmp = tempfile.mkdtemp(prefix='bench_simulate_')
+    try:
+        c0 = time.process_time()
+        run = simulate_to_bag(sw, gait, cycles, Path(tmp) / 'bag', pose_rate=pose_rate, optimization=res)
+        cpu = time.process_time() - c0
+        size = sum(f.stat().st_size for f in (Path(tmp) / 'bag').iterdir())
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return run, cpu, size
 
 
 if __name__ == '__main__':

@@ -5,6 +5,7 @@ For a real ROS 2 Jazzy install (launch / launch_ros are not on PyPI; in the pip 
 
     ros2 launch passive_swimmer_ros swimmer.launch.py
     ros2 launch passive_swimmer_ros swimmer.launch.py swimmer:=tlink stiffness:=0.02 real_time_factor:=5.0 record:=true
+    ros2 launch passive_swimmer_ros swimmer.launch.py foxglove:=true     # + foxglove_server on ws://127.0.0.1:8765
     ros2 service call /gait_optimizer/optimize_speed std_srvs/srv/Trigger
 
 The simulator's `gait` is remapped to the optimizer's latched `gait_optimizer/optimal_gait`, so it
@@ -71,6 +72,10 @@ def generate_launch_description():
                                   'use_sim_time': ParameterValue(LaunchConfiguration('use_sim_time'),
                                                                  value_type=bool)}],
                      remappings=[('gait', 'gait_optimizer/optimal_gait')])
+    foxglove = Node(package='passive_swimmer_ros', executable='foxglove_server', name='foxglove_server',
+                    output='screen', condition=IfCondition(LaunchConfiguration('foxglove')),
+                    parameters=[{'port': ParameterValue(LaunchConfiguration('foxglove_port'), value_type=int),
+                                 'address': LaunchConfiguration('foxglove_address')}])
     return LaunchDescription([
         DeclareLaunchArgument('swimmer', default_value='purcell', description='purcell | tlink'),
         DeclareLaunchArgument('stiffness', default_value='0.01', description='passive joint stiffness k (> 0)'),
@@ -80,8 +85,15 @@ def generate_launch_description():
         DeclareLaunchArgument('publish_clock', default_value='false'),
         DeclareLaunchArgument('record', default_value='false', description='also run bag_recorder'),
         DeclareLaunchArgument('bag', default_value='', description='bag directory (default: timestamped under bags/)'),
+        DeclareLaunchArgument('foxglove', default_value='false',
+                              description='also run foxglove_server (Foxglove WebSocket) to watch live'),
+        DeclareLaunchArgument('foxglove_port', default_value='8765', description='foxglove_server port'),
+        DeclareLaunchArgument('foxglove_address', default_value='127.0.0.1',
+                              description='foxglove_server bind address (127.0.0.1: this machine only)'),
         optimizer,
         simulator,
+        foxglove,
+        *shutdown_on_failure(foxglove),
         *shutdown_on_failure(optimizer),
         *shutdown_on_failure(simulator),
         OpaqueFunction(function=_recorder),

@@ -186,3 +186,34 @@ SIMULATOR_PARAMS = MODEL_PARAMS + (
     ParamSpec('world_frame', 'world', 'frame_id of pose, odom and markers.', 'string'),
     ParamSpec('body_frame', 'middle_link', 'child_frame_id of odom (the middle link).', 'string'),
 )
+
+
+# foxglove_server (nodes/foxglove_server.py); read only: restart the node to change them.
+class StringListSpec(ParamSpec):
+    """A parameter holding a non-empty list of non-empty strings (kind 'string_array')."""
+
+    def allowed(self) -> str:
+        return 'a non-empty list of non-empty strings'
+
+    def check(self, value) -> tuple[Any, str | None]:
+        if isinstance(value, str) or not isinstance(value, (list, tuple)) or not value or \
+                not all(isinstance(v, str) and v.strip() for v in value):
+            return None, f'{self.name} must be {self.allowed()} (got {value!r})'
+        return [v.strip() for v in value], None
+
+
+FOXGLOVE_TOPICS = [
+    'joint_states', 'pose', 'odom', 'markers', 'gait', '/clock',
+    'gait_optimizer/optimal_gait', 'gait_optimizer/fourier_coefficients', 'gait_optimizer/summary',
+    'gait_optimizer/progress', 'swimmer_simulator/status',
+]
+"""The swimmer's topics (names as the simulator and the optimizer publish them)."""
+
+FOXGLOVE_PARAMS = (
+    ParamSpec('port', 8765, 'WebSocket port of the Foxglove server (0: any free port, logged at start).', 'int',
+              lo=0, hi=65535, read_only=True),
+    ParamSpec('address', '127.0.0.1', 'Address the WebSocket server binds (default 127.0.0.1: nothing is '
+              'exposed beyond this machine unless asked).', 'string', read_only=True),
+    StringListSpec('topics', list(FOXGLOVE_TOPICS), 'ROS topics served as Foxglove channels (relative names '
+                   "resolve in the node's namespace).", 'string_array', read_only=True),
+)

@@ -221,5 +221,5 @@ def test_help_and_bad_port():
     bad = subprocess.run([sys.executable, '-m', MODULE, '--ros-args', '-p', 'port:=70000'], capture_output=True,
                          text=True, env=env, timeout=60)
     assert bad.returncode == 2
-    assert 'port must be an integer 0..65535 (got 70000)' in bad.stderr
+    assert 'port must be an integer >= 0 and <= 65535 (got 70000; default 8765)' in bad.stderr   # the table's wording
     assert 'Traceback' not in bad.stderr + bad.stdout

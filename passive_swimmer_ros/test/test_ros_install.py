@@ -112,7 +112,10 @@ def test_launch_file_describes_the_nodes(monkeypatch):
     actions = ld.args[0]
     nodes = [a for a in actions if a in made and a.kwargs.get('executable')]
     by = {n.kwargs['executable']: n for n in nodes}
-    assert set(by) == {'gait_optimizer', 'swimmer_simulator'}
+    assert set(by) == {'gait_optimizer', 'swimmer_simulator', 'foxglove_server'}
+    fox = by.pop('foxglove_server')             # foxglove:=true starts it (port, address from the arguments)
+    assert fox.kwargs['package'] == PKG and fox.kwargs['condition'].args[0].args == ('foxglove',)
+    assert set(fox.kwargs['parameters'][0]) == {'port', 'address'}
     for exe, node in by.items():
         assert node.kwargs['package'] == PKG and node.kwargs['name'] == exe
         cfg = node.kwargs['parameters'][0]
@@ -121,7 +124,8 @@ def test_launch_file_describes_the_nodes(monkeypatch):
     opaque = [a for a in actions if a in made and 'function' in a.kwargs]
     assert len(opaque) == 1
     declared = {a.args[0] for a in actions if a in made and a.args and isinstance(a.args[0], str)}
-    assert {'swimmer', 'stiffness', 'real_time_factor', 'record', 'use_sim_time'} <= declared
+    assert {'swimmer', 'stiffness', 'real_time_factor', 'record', 'use_sim_time', 'foxglove', 'foxglove_port',
+            'foxglove_address'} <= declared
     # a node that dies (e.g. stiffness:=-1 at start-up) shuts the launch down with its reason
     handlers = [a.args[0] for a in actions if a in made and a.args and isinstance(a.args[0], Thing)]
     for node in by.values():

@@ -1,7 +1,8 @@
 """passive_swimmer_bringup: optimizer + simulator + recorder in one command.
 
 Starts gait_optimizer, swimmer_simulator (its ``gait`` remapped to the optimizer's latched
-``gait_optimizer/optimal_gait``) and bag_recorder as child processes on loopback
+``gait_optimizer/optimal_gait``), bag_recorder and with ``--foxglove`` foxglove_server (on
+127.0.0.1, ``--foxglove-port``) as child processes on loopback
 (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, a ROS_DOMAIN_ID of its own unless ROS_DOMAIN_ID is
 set), asks for the optimal gait, lets the simulator swim ``--cycles`` whole cycles, stops the
 children cleanly (SIGINT, then wait; the recorder last so the bag is finalised) and prints
@@ -25,7 +26,7 @@ from pathlib import Path
 
 from passive_swimmer_ros.codec import SIMULATOR_STATUS_KEYS, dumps, read_values
 from passive_swimmer_ros.nodes.environment import ros_environment, session_domain
-from passive_swimmer_ros.parameters import OPTIMIZER_PARAMS, SIMULATOR_PARAMS, ParamSpec
+from passive_swimmer_ros.parameters import FOXGLOVE_PARAMS, OPTIMIZER_PARAMS, SIMULATOR_PARAMS, ParamSpec
 
 OBJECTIVES = {'speed': 'optimize_speed', 'efficiency': 'optimize_efficiency',
               'fully-actuated': 'optimize_fully_actuated'}
@@ -42,6 +43,7 @@ class BringupError(RuntimeError):
 
 OPTIMIZER_SPEC = {s.name: s for s in OPTIMIZER_PARAMS}
 SIMULATOR_SPEC = {s.name: s for s in SIMULATOR_PARAMS}
+FOXGLOVE_SPEC = {s.name: s for s in FOXGLOVE_PARAMS}
 
 
 def _checked(spec: ParamSpec):
@@ -87,6 +89,9 @@ def parse_args(argv):
     _option(ap, '--fourier-order', OPTIMIZER_SPEC['fourier_order'], what='harmonics of the drive')
     _option(ap, '--joint-limit', OPTIMIZER_SPEC['joint_limit'], what='joint limit in rad')
     ap.add_argument('--no-record', action='store_true', help='do not start the bag recorder')
+    ap.add_argument('--foxglove', action='store_true',
+                    help='also start foxglove_server (Foxglove WebSocket on 127.0.0.1) to watch the run live')
+    _option(ap, '--foxglove-port', FOXGLOVE_SPEC['port'], what='port of foxglove_server')
     ap.add_argument('--domain-id', type=int, default=None,
                     help='ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else one of the session range, see '
                          'nodes/environment.py)')
@@ -201,12 +206,19 @@ class Bringup:
                      '-p', 'publish_clock:=true',      # stamps = simulation time (for the bag's analysis)
                      '-p', f'rate:={float(a.rate)!r}', '-p', f'frame:={a.frame}',
                      '-r', 'gait:=gait_optimizer/optimal_gait'], self.env, self.logs)
+        if a.foxglove:
+            self.children['foxglove_server'] = Child(
+                'foxglove_server', 'passive_swimmer_ros.nodes.foxglove_server',
+                ['-p', f'port:={a.foxglove_port}', '-p', 'address:=127.0.0.1'], self.env, self.logs)
+            self.say(f'foxglove_server: open ws://127.0.0.1:{a.foxglove_port} in Foxglove '
+                     f'(Open connection -> Foxglove WebSocket)')
         pids = ', '.join(f'{n} (pid {c.proc.pid})' for n, c in self.children.items())
         self.say(f"started {pids} (ROS_DOMAIN_ID={self.domain}, loopback only); "
                  f'logs in {self.logs}')
 
     def stop_children(self):
-        order = [n for n in ('swimmer_simulator', 'gait_optimizer', 'bag_recorder') if n in self.children]
+        order = [n for n in ('swimmer_simulator', 'gait_optimizer', 'foxglove_server', 'bag_recorder')
+                 if n in self.children]
         codes = {}
         for name in order:
             codes[name] = self.children[name].stop()
@@ -218,6 +230,11 @@ class Bringup:
     def check_children(self, what):
         for name, ch in self.children.items():
             if not ch.alive():
+                if name == 'foxglove_server':
+                    self.say(f'foxglove_server exited early ({ch.proc.returncode}); continuing without it:\n'
+                             + ch.tail())
+                    self.children.pop(name)
+                    return self.check_children(what)
                 if name == 'bag_recorder':
                     self.say(f'bag recorder exited early ({ch.proc.returncode}); continuing without a bag:\n'
                              + ch.tail())

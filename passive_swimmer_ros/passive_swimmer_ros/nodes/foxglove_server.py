@@ -24,22 +24,19 @@ import sys
 import threading
 import time
 
-from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from passive_swimmer_ros.bag.errors import BagError
 from passive_swimmer_ros.bag.schema import message_definition
+from passive_swimmer_ros.nodes.ros_parameters import ParameterSet, format_parameters
 from passive_swimmer_ros.nodes.runner import RunnableNode, StartupError, run_node
+from passive_swimmer_ros.parameters import FOXGLOVE_PARAMS, FOXGLOVE_TOPICS
 
 NODE_NAME = 'foxglove_server'
 SERVER_NAME = 'passive_swimmer_ros'
 
-DEFAULT_TOPICS = [
-    'joint_states', 'pose', 'odom', 'markers', 'gait', '/clock',
-    'gait_optimizer/optimal_gait', 'gait_optimizer/fourier_coefficients', 'gait_optimizer/summary',
-    'gait_optimizer/progress', 'swimmer_simulator/status',
-]
-"""The swimmer's topics (names as the simulator and the optimizer publish them)."""
+DEFAULT_TOPICS = FOXGLOVE_TOPICS
+"""The swimmer's topics (parameters.FOXGLOVE_TOPICS)."""
 
 DISCOVERY_PERIOD = 1.0
 """s between looks at the ROS graph for topics that had no publisher yet."""
@@ -51,13 +48,13 @@ ROS 2 node '{NODE_NAME}': serves ROS topics over the Foxglove WebSocket protocol
 ros2msg schemas; raw CDR forwarded).
 Open it in Foxglove: Open connection -> Foxglove WebSocket -> ws://127.0.0.1:8765.
 Parameters (read only):
-  port (int, default 8765): WebSocket port, 0..65535 (0: any free port, logged).
-  address (string, default 127.0.0.1): address to bind.
-  topics (string array, default {DEFAULT_TOPICS}): topics to serve."""
+{format_parameters(FOXGLOVE_PARAMS)}"""
 
 
-def _descriptor(name, kind, description):
-    return ParameterDescriptor(name=name, type=kind, description=description, read_only=True)
+def _foxglove_params_error(values: dict) -> str | None:
+    if not values['address']:
+        return "address must be a host address such as 127.0.0.1 (got '')"
+    return None
 
 
 def _subscription_qos(publishers) -> tuple[QoSProfile, bool]:
@@ -118,19 +115,9 @@ class _Listener:
 class FoxgloveServerNode(RunnableNode):
     def __init__(self, node_name: str = NODE_NAME, **kwargs):
         super().__init__(node_name, **kwargs)
-        port = self.declare_parameter('port', 8765, _descriptor(
-            'port', ParameterType.PARAMETER_INTEGER, 'WebSocket port (0: any free port).')).value
-        address = self.declare_parameter('address', '127.0.0.1', _descriptor(
-            'address', ParameterType.PARAMETER_STRING, 'Address the WebSocket server binds.')).value
-        topics = self.declare_parameter('topics', list(DEFAULT_TOPICS), _descriptor(
-            'topics', ParameterType.PARAMETER_STRING_ARRAY, 'ROS topics to serve.')).value
-        if not isinstance(port, int) or isinstance(port, bool) or not 0 <= port <= 65535:
-            raise StartupError(f'port must be an integer 0..65535 (got {port!r})')
-        if not isinstance(address, str) or not address.strip():
-            raise StartupError(f'address must be a host address such as 127.0.0.1 (got {address!r})')
-        if not topics or not all(isinstance(t, str) and t.strip() for t in topics):
-            raise StartupError(f'topics must be a non-empty list of topic names (got {topics!r})')
-        self.topics = [self._resolve(t.strip()) for t in topics]
+        self.params = ParameterSet(self, FOXGLOVE_PARAMS, cross_check=_foxglove_params_error)
+        port, address, topics = (self.params.values[k] for k in ('port', 'address', 'topics'))
+        self.topics = [self._resolve(t) for t in topics]
         import foxglove
         self._foxglove = foxglove
         self._fox_context = foxglove.Context()

@@ -31,7 +31,7 @@ def _refused_value(exc: Exception) -> str:
 
 _PTYPE = {'double': ParameterType.PARAMETER_DOUBLE, 'int': ParameterType.PARAMETER_INTEGER,
           'string': ParameterType.PARAMETER_STRING, 'bool': ParameterType.PARAMETER_BOOL,
-          'double_array': ParameterType.PARAMETER_DOUBLE_ARRAY}
+          'double_array': ParameterType.PARAMETER_DOUBLE_ARRAY, 'string_array': ParameterType.PARAMETER_STRING_ARRAY}
 
 
 def descriptor(spec: ParamSpec) -> ParameterDescriptor:
