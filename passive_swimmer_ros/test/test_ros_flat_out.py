@@ -74,6 +74,7 @@ def test_a_reliable_subscriber_gets_every_joint_state_of_a_flat_out_run():
     assert_clean_exit(proc, rc)
     assert st['state'] == 'finished', st
     assert len(stamps) == expected, f'received {len(stamps)} of {expected} joint states'
-    sec = np.array([int(np.frombuffer(b, '<i4', 1, 0)[0]) * 10**9 + int(np.frombuffer(b, '<u4', 1, 4)[0]) for b in stamps])
+    sec = np.array([int(np.frombuffer(b, '<i4', 1, 0)[0]) * 10**9 + int(np.frombuffer(b, '<u4', 1, 4)[0])
+                    for b in stamps])
     assert np.array_equal(sec, np.round(np.arange(expected) / 100 * 1e9).astype(np.int64)), 'in order, none twice'
     print(f'keep_all: {expected} joint states in {wall:.2f} s ({cycles * period / wall:.0f}x real time)')
