@@ -102,6 +102,13 @@ def bench_flat_out(msg, period, cycles, extra=(), subscribe=None):
             pub.publish(msg)
             cl.spin_until(lambda: status and status_of(status[-1:]).get('state') in ('finished', 'failed'), 600,
                           'finished', proc)
+            if subscribe:      # what the subscriber has not taken yet is still on its way (KEEP_ALL: all of it)
+                expected = int(np.floor(cycles * period * 100 + 1e-9)) + 1
+                last, idle = len(stamps), time.monotonic()
+                while len(stamps) < expected and time.monotonic() - idle < 5.0:
+                    cl.spin_for(0.2)
+                    if len(stamps) > last:
+                        last, idle = len(stamps), time.monotonic()
             cl.spin_for(0.5)
             st = status_of(status)
             if st['state'] != 'finished':
@@ -123,10 +130,9 @@ def bench_flat_out(msg, period, cycles, extra=(), subscribe=None):
     res = {'sim_seconds': sim_s, 'rtf_node': rtf_node, 'published': int(st['messages_published']),
            'rtf_recent': steady}
     if subscribe and len(stamps) > 1:
-        sec = np.array([np.frombuffer(b, '<i4', 1, 0)[0] + np.frombuffer(b, '<u4', 1, 4)[0] * 1e-9 for b in stamps])
-        expected = int(round(sim_s * 100)) + 1
+        expected = int(np.floor(sim_s * 100 + 1e-9)) + 1   # the node publishes t_k = k / rate <= cycles * period
         res.update(received=len(stamps), expected=expected,
-                   rtf_subscriber=float((sec.max() - sec.min()) / (arrivals[-1] - arrivals[0])))
+                   rtf_subscriber=float(sim_s / (arrivals[-1] - arrivals[0])))
     return res
 
 
