@@ -572,7 +572,8 @@ def build_parser():
     from .bag import cli as bag_cli
     from .design import cli as design_cli
     from .optimize import pareto
-    for module in (analysis_cli, bag_cli, animation, design_cli, pareto):   # each adds its subcommands
+    from .sim import cli as sim_cli
+    for module in (analysis_cli, bag_cli, animation, design_cli, pareto, sim_cli):   # each adds its subcommands
         module.register(sub)
     return p
 
