@@ -1,5 +1,6 @@
 """Flat-out runs (real_time_factor 0) lose nothing to reliable subscribers: the simulator paces
-itself on their acknowledgements (nodes/sim_output.py, Publisher.wait_for_all_acked)."""
+itself on their acknowledgements (nodes/sim_output.py, Publisher.wait_for_all_acked).
+"""
 from __future__ import annotations
 
 import time
@@ -37,7 +38,8 @@ def _status(box) -> dict:
 def test_a_reliable_subscriber_gets_every_joint_state_of_a_flat_out_run():
     """A Python subscriber takes far fewer messages per second than the simulator publishes flat
     out; with a reliable KEEP_ALL reader (it keeps what it has not taken, and acknowledges only
-    what it keeps) the simulator waits for it, and every joint state arrives, in order."""
+    what it keeps) the simulator waits for it, and every joint state arrives, in order.
+    """
     from diagnostic_msgs.msg import DiagnosticStatus
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState

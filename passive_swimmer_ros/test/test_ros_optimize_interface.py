@@ -1,5 +1,6 @@
 """gait_optimizer's typed interfaces from rclpy clients on loopback: ~/optimize (srv/OptimizeGait)
-and ~/optimize_gait (action/OptimizeGait: feedback, cancel, concurrent goals, busy)."""
+and ~/optimize_gait (action/OptimizeGait: feedback, cancel, concurrent goals, busy).
+"""
 from __future__ import annotations
 
 import time

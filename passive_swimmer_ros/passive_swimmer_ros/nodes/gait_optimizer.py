@@ -173,7 +173,8 @@ class GaitOptimizerNode(RunnableNode):
     def _run(self, request, on_progress=None, should_stop=None):
         """Validate ``request`` against the node's parameters, optimize in the worker thread, publish
         the latched results.  Returns (ok, message, result or None, values or None, cancelled).
-        The slot must be claimed; never raises."""
+        The slot must be claimed; never raises.
+        """
         try:
             values = request_parameters(request, self.params.snapshot(), optimizer_params_error)
             swimmer, kwargs = optimizer_arguments(values)
@@ -298,7 +299,8 @@ class GaitOptimizerNode(RunnableNode):
     def _optimize(self, sw, kwargs: dict, params: dict, on_progress, should_stop):
         """Worker thread: run the optimizer, publish the results; never raises.
 
-        Returns (ok, message, result or None, cancelled)."""
+        Returns (ok, message, result or None, cancelled).
+        """
         start = time.monotonic()
         objective = kwargs['objective']
         try:

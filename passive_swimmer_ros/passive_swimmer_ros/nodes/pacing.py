@@ -46,7 +46,8 @@ _PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
 
 def fast_ack_profile(heartbeat: float = ACK_HEARTBEAT) -> str:
     """Path of a Fast DDS XML profile with writer heartbeats every ``heartbeat`` s (written once,
-    named after its content, in the temporary directory)."""
+    named after its content, in the temporary directory).
+    """
     text = _PROFILE.format(ns=int(round(heartbeat * 1e9)))
     digest = hashlib.sha256(text.encode()).hexdigest()[:12]
     path = Path(tempfile.gettempdir()) / f'passive_swimmer_ros_fastdds_{os.getuid()}_{digest}.xml'

@@ -317,7 +317,8 @@ class SwimmerSimulatorNode(RunnableNode):
     def _wait_acked(self, publisher) -> None:
         """Flat out: block until every reliable subscriber of ``publisher`` has acknowledged all it
         was sent (so the publisher's KEEP_LAST history never drops a message one of them has not
-        received); returns at once with nobody listening, and on a stop request."""
+        received); returns at once with nobody listening, and on a stop request.
+        """
         while not self.stop_event.is_set():
             if publisher.get_subscription_count() == 0 or publisher.wait_for_all_acked(ACK_POLL):
                 return

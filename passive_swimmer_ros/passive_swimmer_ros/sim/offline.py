@@ -97,7 +97,8 @@ class _BlockWriter:
         """``blocks``: (channel id, log times int64 (n,), rows uint8 (n, size), step of each row (n,)).
 
         Written in windows of WINDOW steps, every topic's rows of a window together (topics in the
-        given order), so the file is in time order up to one window."""
+        given order), so the file is in time order up to one window.
+        """
         blocks = [b for b in blocks if b[1].size]
         if not blocks:
             return
@@ -123,7 +124,8 @@ class _BlockWriter:
         """Records of one channel into the current chunk of the bag's McapFileWriter, with the
         message index entries add_message keeps (log time, offset; held in an array('Q') instead of
         a list: McapFileWriter's chunk writer reads either); the chunk is closed (and the next
-        begun) whenever a message starts at or beyond the chunk size."""
+        begun) whenever a message starts at or beyond the chunk size.
+        """
         f = self.bag._file
         n, size = records.shape
         i = 0

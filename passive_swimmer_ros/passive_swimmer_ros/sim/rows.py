@@ -86,7 +86,8 @@ class OutputRows:
     def serialize(self, out: dict, stamps_ns: np.ndarray, k0: int, pose_every: int, marker_every: int,
                   clock: bool) -> dict:
         """Rows per topic (key -> (n, size) uint8 or None) for the outputs ``out``
-        (SwimmerSim.outputs) of steps k0, k0 + 1, ...; also 'index_<key>': the steps of each row."""
+        (SwimmerSim.outputs) of steps k0, k0 + 1, ...; also 'index_<key>': the steps of each row.
+        """
         n = out['t'].size
         sec, nsec = stamp_parts(stamps_ns)
         a, ad, tau = out['alpha'], out['alpha_dot'], out['tau']
