@@ -43,6 +43,8 @@ def test_bringup_optimizes_swims_records_and_summarises(tmp_path):
         assert 'Traceback' not in log.read_text(), log
     assert s['bag'] and s['bag']['finalised'], s['bag']
     assert (out / 'bag' / 'metadata.yaml').is_file()
+    assert s['swim_gif']['path'] == str(out / 'swim.gif'), s['swim_gif']
+    assert (out / 'swim.gif').read_bytes()[:6] == b'GIF89a'
     assert s['bag']['topics'].get('/joint_states', 0) >= 4 * opt['period'] * 100 - 1
     assert (out / 'bag' / 'metadata.yaml').stat().st_mode & 0o777 == (out / 'bag' / 'bag_0.mcap').stat().st_mode & 0o777
     assert wall < 120

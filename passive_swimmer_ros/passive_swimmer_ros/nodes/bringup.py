@@ -10,6 +10,7 @@ predicted vs simulated speed, power and efficiency and where the outputs are:
 
   OUTPUT/bag/          rosbag2 (MCAP) bag of every topic of the run (if bag_recorder exists)
   OUTPUT/summary.json  every figure printed, machine readable
+  OUTPUT/swim.gif      the swim, rendered from the bag (--no-gif skips it)
   OUTPUT/logs/*.log    the children's output
 """
 from __future__ import annotations
@@ -41,6 +42,8 @@ SUMMARY_SIMULATION_KEYS = ('mean_over_cycles', 'cycle_speeds', 'last_cycle_displ
 class BringupError(RuntimeError):
     pass
 
+
+GIF_FPS, GIF_MAX_FRAMES, GIF_DPI = 20.0, 200, 70   # swim.gif: 10 s of bag time at most, small frames
 
 OPTIMIZER_SPEC = {s.name: s for s in OPTIMIZER_PARAMS}
 SIMULATOR_SPEC = {s.name: s for s in SIMULATOR_PARAMS}
@@ -90,6 +93,7 @@ def parse_args(argv):
     _option(ap, '--fourier-order', OPTIMIZER_SPEC['fourier_order'], what='harmonics of the drive')
     _option(ap, '--joint-limit', OPTIMIZER_SPEC['joint_limit'], what='joint limit in rad')
     ap.add_argument('--no-record', action='store_true', help='do not start the bag recorder')
+    ap.add_argument('--no-gif', action='store_true', help='do not render swim.gif from the bag')
     ap.add_argument('--foxglove', action='store_true',
                     help='also start foxglove_server (Foxglove WebSocket on 127.0.0.1) to watch the run live')
     _option(ap, '--foxglove-port', FOXGLOVE_SPEC['port'], what='port of foxglove_server')
@@ -357,16 +361,30 @@ class Bringup:
                   'achieved_real_time_factor'):
             simulated[k] = _num(sim.get(k))
         bag = self._bag_info()
+        gif = self._swim_gif(bag)
         summary = {
             'swimmer': a.swimmer, 'objective': a.objective, 'stiffness': a.stiffness, 'frame': a.frame,
             'cycles': a.cycles, 'real_time_factor': a.real_time_factor, 'rate': a.rate,
             'domain_id': self.domain, 'optimizer_message': message, 'optimization_wall_time': t_opt,
             'wall_time': wall, 'optimizer': optimizer, 'simulation': simulated, 'bag': bag,
             'output': str(self.out), 'summary_json': str(self.out / 'summary.json'), 'logs': str(self.logs),
-            'exit_codes': codes,
+            'exit_codes': codes, 'swim_gif': gif,
         }
         (self.out / 'summary.json').write_text(dumps(summary, indent=2) + '\n')
         return summary
+
+    def _swim_gif(self, bag) -> dict | None:
+        """swim.gif beside the bag (analysis.animation), or None; a failure is reported, not fatal."""
+        if bag is None or not bag.get('finalised') or self.args.no_gif:
+            return None
+        from passive_swimmer_ros.analysis.animation import motion_from_bag, render_gif
+        path = self.out / 'swim.gif'
+        try:
+            motion = motion_from_bag(bag['path'], fps=GIF_FPS, max_frames=GIF_MAX_FRAMES)
+            render_gif(motion, path, fps=GIF_FPS, dpi=GIF_DPI)
+        except (OSError, ValueError, RuntimeError) as exc:
+            return {'path': None, 'error': ' '.join(str(exc).split())}
+        return {'path': str(path), 'error': None}
 
     def _bag_info(self):
         if 'bag_recorder' not in self.children:
@@ -418,6 +436,9 @@ def print_table(s: dict):
         n = bag.get('message_count')
         state = 'finalised' if bag.get('finalised') else 'NOT finalised (see logs)'
         print(f"  bag: {bag['path']} ({state}{f', {n} messages' if n is not None else ''})")
+    gif = s.get('swim_gif')
+    if gif is not None:
+        print(f"  animation: {gif['path']}" if gif['path'] else f"  animation: not written ({gif['error']})")
     print(f"  summary: {s['summary_json']}")
     print(f"  logs: {s['logs']}")
 
