@@ -166,6 +166,14 @@ def test_speed_table_consistency(study, kind):
 @pytest.mark.parametrize('kind', ['purcell', 'tlink'])
 def test_efficiency_table_consistency(study, kind):
     t = efficiency_table(study, kind)
+    # compared at user speeds: Pareto front points, slowest first, ending at the speed optimum
+    speeds = [block['speed'] for block in t['rows']]
+    assert len(speeds) >= 3 and all(a < b for a, b in zip(speeds, speeds[1:])) and speeds[0] > 0
+    assert t['rows'][-1]['reference'] == 'passive speed optimum'
+    assert study.optimum(kind, 'speed').evaluation.forward_displacement / study.optimum(kind, 'speed').period \
+        == pytest.approx(speeds[-1], rel=1e-6)
+    effs = [block['rows'][0]['efficiency'] for block in t['rows']]
+    assert all(a >= b * (1 - 1e-6) for a, b in zip(effs, effs[1:]))   # a trade-off: slower is more efficient
     for block in t['rows']:
         pas, pp, fa = block['rows']
         assert pp['speed'] == fa['speed'] == pas['speed']

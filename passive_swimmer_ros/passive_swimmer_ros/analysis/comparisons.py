@@ -547,16 +547,29 @@ def speed_table(study: Study, kind: str) -> dict:
                      "swimmer's speed optimum comes with one inherent power P_passive fixed by the stiffness")}
 
 
-def efficiency_table(study: Study, kind: str) -> dict:
-    """Figs. 10(c) / 11(c): efficiency |g_x|/E of passive and fully actuated swimmers at the passive speed."""
+EFFICIENCY_FRONT_POINTS = 4   # speeds of the comparison: the passive speed optimum and front points below it
+
+
+def efficiency_table(study: Study, kind: str, points: int = EFFICIENCY_FRONT_POINTS) -> dict:
+    """Figs. 10(c) / 11(c) at speeds a user would run: efficiency |g_x|/E of the passive swimmer and
+    of the fully actuated swimmer at the same speed, at points of the passive speed-efficiency
+    Pareto front (maximum efficiency subject to speed >= v) from its slowest point to the speed
+    optimum.  (A passive efficiency "optimum" has a vanishing speed: no comparison there.)"""
+    from ..optimize.pareto import pareto_front
+    o = study.options
+    sw = study.swimmer(kind)
     fa = study.optimum(kind, 'fully-actuated')
     eta2 = float(fa.extra['displacement_per_path_length'])
     g_fa = float(fa.extra['g_x'])
-    out = {'fully_actuated_displacement_per_path_length': eta2, 'rows': []}
-    for objective in ('efficiency', 'speed'):
-        pas = study.optimum(kind, objective)
-        ev = pas.evaluation
-        T = pas.period
+    front = pareto_front(sw, points=points, fourier_order=o.fourier_order, joint_limit=o.joint_limit,
+                         frame=o.frame, waypoints=o.waypoints, max_iterations=o.max_iterations,
+                         speed_optimum=study.optimum(kind, 'speed'), fully_actuated=fa)
+    v_star = front['speed_optimum']['speed']
+    out = {'fully_actuated_displacement_per_path_length': eta2, 'rows': [], 'front_failures': front['failures']}
+    for point in front['front']:
+        ev = evaluate_gait(sw, point['alpha1_coefficients'], point['period'], frame=o.frame,
+                           waypoints=o.evaluation_waypoints)
+        T = ev.period
         v = ev.forward_displacement / T
         s = ev.path_length
         # fully actuated, its optimal path at constant power, at speed v: T = g/v, P = (v s/g)^2
@@ -574,9 +587,12 @@ def efficiency_table(study: Study, kind: str) -> dict:
             {'swimmer': 'fully actuated, optimal gait at constant power', 'speed': v, 'period': T_fa,
              'average_power': P_fa, 'energy': E_fa, 'efficiency': g_fa / E_fa, 'lighthill_efficiency': eta2 ** 2},
         ]
-        out['rows'].append({'reference': f'passive {objective} optimum', 'speed': v, 'rows': rows,
+        reference = ('passive speed optimum' if point.get('speed_optimum') else
+                     f'passive Pareto front point at {point["speed"] / v_star:.2g} of the speed optimum')
+        out['rows'].append({'reference': reference, 'speed': v, 'rows': rows,
                             'fully_actuated_over_passive': rows[2]['efficiency'] / rows[0]['efficiency']})
-    out['note'] = ('fully actuated at speed v with constant power: P = (v s/g_x)^2, T = g_x/v, E = P T, so '
+    out['note'] = ('compared at points of the passive Pareto front (optimize/pareto.py) up to the speed optimum; '
+                   'fully actuated at speed v with constant power: P = (v s/g_x)^2, T = g_x/v, E = P T, so '
                    'efficiency = (g_x/s)^2 / v; the passive path re-paced to constant power costs '
                    'E = s^2/T <= E_passive')
     return out

@@ -208,10 +208,9 @@ def markdown(result, figures=(), command=None) -> str:
                         "fully actuated optimum / "
                         f"passive = {_g(block['fully_actuated_over_passive'])}", '',
                         _table(*efficiency_rows(block), markdown=True), '']
-            out += [d['efficiency_table']['note'] + '. The fully actuated efficiency at speed v grows like 1/v, so '
-                    'at the (vanishing) speed of a passive efficiency optimum the ratio mostly measures where the '
-                    'passive optimizer stopped; the constant-power re-pacing of the passive path is the '
-                    'speed-independent comparison.', '']
+            out += [d['efficiency_table']['note'] + '. The fully actuated efficiency at speed v grows like 1/v; '
+                    'a passive efficiency "optimum" has a vanishing speed (efficiency has only a supremum), so the '
+                    'comparison is made along the front instead.', '']
         if 'claims' in d:
             out += ['### Fig. 12: frequency and scale sweeps', ''] + ['- ' + s for s in claim_lines(d)] + ['']
             fs, ss = d['frequency_sweeps'], d['scale_sweeps']
