@@ -1,12 +1,16 @@
 """Simulation of a passive swimmer following a periodic drive (no ROS).
 
-The integration core of the ``swimmer_simulator`` node, usable from plain Python (the drive
-alpha1(t) is :mod:`.drive`): ``SwimmerSim``, which integrates the exact passive joint
-alpha2_dot = -(k alpha2 + M21 alpha1_dot) / M22 and the reconstruction g_dot = g xi
-(xi = -A(r) r_dot, middle-link frame) with an error-controlled integrator: adaptive Chebyshev
-collocation (Newton with the exact Jacobian, a posteriori error from the Chebyshev tail) or
-scipy's DOP853 as the reference; once alpha2 repeats within the
-tolerance the converged limit cycle is replayed exactly.
+The integration core of the ``swimmer_simulator`` node, usable from plain Python (the drive of
+the driven joints r_a(t) is :mod:`.drive`): ``SwimmerSim``, which integrates the exact passive
+joints r_p_dot = -M_pp^-1 (K r_p + M_pa r_a_dot) (three links: alpha2_dot = -(k alpha2 +
+M21 alpha1_dot) / M22) and the reconstruction g_dot = g xi (xi = -A(r) r_dot, base-link frame)
+with an error-controlled integrator: adaptive Chebyshev collocation (Newton with the exact block
+Jacobian, a posteriori error from the Chebyshev tail) or scipy's DOP853 as the reference; once
+the passive joints repeat within the tolerance the converged limit cycle is replayed exactly.
+
+State columns (:class:`StateLayout`, P passive and A driven joints): r_p (P), x, y, theta, E; in
+collocation chunks followed by the rates r_p_dot (P), xi (3) and the driven joints' torques (A).
+The module constants ALPHA2, POSE, ... are the three-link layout (P = A = 1).
 """
 from __future__ import annotations
 
@@ -20,7 +24,59 @@ import numpy as np
 from .drive import Drive
 from .reconstruction import se2_between, se2_compose
 
-# Columns of the state y = (alpha2, x, y, theta, E) and, in collocation chunks, of its rates
+
+
+@dataclass(frozen=True)
+class StateLayout:
+    """Columns of the state (r_p, x, y, theta, E) and of the chunk rates for P passive, A driven joints."""
+
+    passive_count: int
+    driven_count: int
+
+    @property
+    def passive(self):
+        return slice(0, self.passive_count)
+
+    @property
+    def pose(self):
+        return slice(self.passive_count, self.passive_count + 3)
+
+    @property
+    def theta(self):
+        return self.passive_count + 2
+
+    @property
+    def energy(self):
+        return self.passive_count + 3
+
+    @property
+    def width(self):
+        return self.passive_count + 4
+
+    @property
+    def state(self):
+        return slice(0, self.width)
+
+    @property
+    def passive_rate(self):
+        return slice(self.width, self.width + self.passive_count)
+
+    @property
+    def xi(self):
+        b = self.width + self.passive_count
+        return slice(b, b + 3)
+
+    @property
+    def tau(self):
+        b = self.width + self.passive_count + 3
+        return slice(b, b + self.driven_count)
+
+    @classmethod
+    def of(cls, swimmer) -> 'StateLayout':
+        return cls(len(swimmer.passive_joints), len(swimmer.driven_joints))
+
+
+# Three-link columns of the state y = (alpha2, x, y, theta, E) and, in collocation chunks, of its rates
 ALPHA2 = 0
 POSE = slice(1, 4)            # world pose x, y, theta of the middle link
 THETA = 3
@@ -83,21 +139,22 @@ class _Cheb:
 class _Chunk:
     """The solution over [t0, t0 + H] (valid up to t_end).
 
-    Collocation chunks hold node values Y (N, 10): alpha2, x, y, theta, E (the state) and
-    alpha2_dot, xi_x, xi_y, xi_theta, tau1 (its rates, exact at the nodes), evaluated anywhere
-    in the chunk by barycentric interpolation.  DOP853 chunks hold scipy's dense output (state).
+    Collocation chunks hold node values Y (N, 2 P + 7 + A): r_p, x, y, theta, E (the state) and
+    r_p_dot, xi_x, xi_y, xi_theta, tau_a (its rates, exact at the nodes), evaluated anywhere
+    in the chunk by barycentric interpolation (three links: alpha2, x, y, theta, E, alpha2_dot,
+    xi, tau1).  DOP853 chunks hold scipy's dense output (state).
     """
-    __slots__ = ('t0', 'H', 't_end', 'Y', 'cheb', 'sol')
+    __slots__ = ('t0', 'H', 't_end', 'Y', 'cheb', 'sol', 'width')
 
-    def __init__(self, t0, H, Y=None, cheb=None, sol=None):
+    def __init__(self, t0, H, Y=None, cheb=None, sol=None, width=5):
         self.t0, self.H, self.t_end = t0, H, t0 + H
-        self.Y, self.cheb, self.sol = Y, cheb, sol
+        self.Y, self.cheb, self.sol, self.width = Y, cheb, sol, width
 
     def end_state(self):
-        """State (5,) at t_end (the last Lobatto node when the chunk is whole)."""
+        """State (P + 4,) at t_end (the last Lobatto node when the chunk is whole)."""
         if self.Y is not None and abs(self.t_end - (self.t0 + self.H)) <= 1e-12 * max(1.0, abs(self.t_end)):
-            return self.Y[-1, STATE].copy()
-        return self.eval(self.t_end)[0, STATE]
+            return self.Y[-1, :self.width].copy()
+        return self.eval(self.t_end)[0, :self.width]
 
     def eval(self, t):
         t = np.asarray(t, float)
@@ -114,6 +171,27 @@ def _rates(sw, a1, a1d, a2, geo):
     xi = -np.einsum('...ij,...j->...i', geo.A, r_dot)
     tau1 = M[..., 0, 0] * a1d + M[..., 0, 1] * a2d
     return a2d, xi, tau1
+
+
+def _assemble(sw, ra, rp):
+    """Full shapes (m, N-1) from the driven (m, A) and passive (m, P) joints' values."""
+    r = np.empty(ra.shape[:-1] + (sw.joint_count,))
+    r[..., list(sw.driven_joints)] = ra
+    r[..., list(sw.passive_joints)] = rp
+    return r
+
+
+def _chain_rates(sw, ra, rad, rp, geo):
+    """r_p_dot (exact passive ODE), xi, tau_a from a LocalGeometry at r = (r_a, r_p): any chain."""
+    a, p = list(sw.driven_joints), list(sw.passive_joints)
+    M = geo.M
+    Mpp = M[:, p][:, :, p]
+    rhs = sw.stiffness_vector * rp + np.einsum('nij,nj->ni', M[:, p][:, :, a], rad)
+    rpd = -np.linalg.solve(Mpp, rhs[..., None])[..., 0]
+    r_dot = _assemble(sw, rad, rpd)
+    xi = -np.einsum('nij,nj->ni', geo.A, r_dot)
+    tau = np.einsum('nij,nj->ni', M[:, a], r_dot)
+    return rpd, xi, tau
 
 
 @dataclass(frozen=True)
@@ -147,17 +225,28 @@ class SwimmerSim:
     """Exact passive-swimmer dynamics under a Drive, integrated chunk by chunk (no ROS)."""
 
     def __init__(self, swimmer, pose=(0.0, 0.0, 0.0), alpha2=0.0, tolerance=1e-9,
-                 integrator='collocation', nodes=48, budget=math.inf, should_stop=None):
+                 integrator='collocation', nodes=48, budget=math.inf, should_stop=None, passive=None):
         """``budget``: wall seconds one :meth:`advance` (one output batch) may take; beyond it, or
-        when ``should_stop()`` turns true, the integration raises :class:`IntegrationError`."""
+        when ``should_stop()`` turns true, the integration raises :class:`IntegrationError`.
+        ``passive``: initial angles of the passive joints (in passive_joints order; default
+        ``alpha2`` for each)."""
         if integrator not in ('collocation', 'dop853'):
             raise ValueError(f"integrator must be collocation or dop853 (got {integrator!r})")
+        if not swimmer.passive_joints:
+            raise ValueError(f'swimmer {swimmer.name!r} has no passive joint: nothing to simulate '
+                             f'(every joint follows the drive)')
         self.sw = swimmer
+        self.layout = StateLayout.of(swimmer)
         self.tol = float(tolerance)
         self.integrator = integrator
         self.cheb = _Cheb(int(nodes))
         self.drive: Drive | None = None
-        self.y0 = np.array([float(alpha2), float(pose[0]), float(pose[1]), float(pose[2]), 0.0])
+        P = self.layout.passive_count
+        rp0 = np.full(P, float(alpha2)) if passive is None else np.asarray(passive, float).reshape(-1)
+        if rp0.size != P or not np.all(np.isfinite(rp0)):
+            raise ValueError(f'passive: {P} finite initial angle(s) for joints '
+                             f'{[j + 1 for j in swimmer.passive_joints]} (got {passive!r})')
+        self.y0 = np.r_[rp0, float(pose[0]), float(pose[1]), float(pose[2]), 0.0]
         self.chunks: deque[_Chunk] = deque()
         self.t_solved = 0.0          # chunks cover [.., t_solved]
         self._y_end = self.y0.copy()
@@ -183,6 +272,10 @@ class SwimmerSim:
         self._replay = None
 
     def set_swimmer(self, swimmer, t: float):
+        """Continue with another body of the same joint structure (e.g. a new stiffness)."""
+        if (swimmer.driven_joints, swimmer.passive_joints) != (self.sw.driven_joints, self.sw.passive_joints):
+            raise ValueError(f'swimmer {swimmer.name!r} drives joints {[j + 1 for j in swimmer.driven_joints]} '
+                             f'of {swimmer.joint_count}: a different joint structure needs a new simulation')
         if self.chunks:
             self._truncate(t, self.state(t)[0])
         self.sw = swimmer
@@ -204,7 +297,7 @@ class SwimmerSim:
 
     # ---------------------------------------------------------------- evaluation
     def state(self, t):
-        """y = (alpha2, x, y, theta, E) at times t (within the solved range), (m, 5)."""
+        """y = (r_p, x, y, theta, E) at times t (within the solved range), (m, P + 4)."""
         t = np.atleast_1d(np.asarray(t, float))
         self.advance(float(t.max()))
         if not self.chunks or self.chunks[-1].t_end < t.max():
@@ -212,8 +305,8 @@ class SwimmerSim:
         if t.min() < self.chunks[0].t0 - 1e-12:
             raise ValueError(f'state at t = {t.min():.6g} s is no longer stored')
         order = np.argsort(t, kind='stable')
-        out = np.empty((t.size, 5))
-        out[order] = self._eval(t[order])[:, STATE]
+        out = np.empty((t.size, self.layout.width))
+        out[order] = self._eval(t[order])[:, self.layout.state]
         return out
 
     def _eval(self, t):
@@ -234,6 +327,8 @@ class SwimmerSim:
         if t[0] < self.chunks[0].t0 - 1e-12:
             raise ValueError(f'state at t = {t[0]:.6g} s is no longer stored')
         y = self._eval(t)
+        if self._chain:
+            return self._chain_outputs(t, y)
         a1, a1d = self.drive(t)
         a2 = y[:, ALPHA2]
         if y.shape[1] > TAU1:                       # collocation: rates interpolated from the nodes
@@ -245,6 +340,36 @@ class SwimmerSim:
         return dict(t=t, alpha=np.stack([a1, a2], -1), alpha_dot=np.stack([a1d, a2d], -1),
                     tau=np.stack([tau1, -self.sw.stiffness * a2], -1), pose=y[:, POSE], xi=xi,
                     energy=y[:, ENERGY])
+
+    @property
+    def _chain(self) -> bool:
+        """Not the three-link layout (one driven joint alpha1, one passive alpha2): the general path."""
+        return self.sw.joint_count != 2 or self.sw.driven_joints != (0,)
+
+    def _drive_columns(self, t):
+        """Driven angles and rates at times t, (m, A) each."""
+        ra, rad = self.drive(t)
+        if np.ndim(ra) == np.ndim(t):
+            ra, rad = ra[..., None], rad[..., None]
+        if ra.shape[-1] != self.layout.driven_count:
+            raise ValueError(f'the drive moves {ra.shape[-1]} joint(s); swimmer {self.sw.name!r} drives '
+                             f'{self.layout.driven_count}')
+        return ra, rad
+
+    def _chain_outputs(self, t, y):
+        L = self.layout
+        sw = self.sw
+        ra, rad = self._drive_columns(t)
+        rp = y[:, L.passive]
+        if y.shape[1] >= L.tau.stop:
+            rpd, xi, tau_a = y[:, L.passive_rate], y[:, L.xi], y[:, L.tau]
+        else:
+            geo = sw.local(_assemble(sw, ra, rp))
+            self.stats['physics_calls'] += 1
+            rpd, xi, tau_a = _chain_rates(sw, ra, rad, rp, geo)
+        tau = _assemble(sw, tau_a, -sw.stiffness_vector * rp)
+        return dict(t=t, alpha=_assemble(sw, ra, rp), alpha_dot=_assemble(sw, rad, rpd), tau=tau,
+                    pose=y[:, L.pose], xi=xi, energy=y[:, L.energy])
 
     # ---------------------------------------------------------------- integration
     def advance(self, t_target: float):
@@ -331,26 +456,29 @@ class SwimmerSim:
             return
         y1 = self._y_end
         y0 = self.state([tb0])[0]
-        if abs(y1[ALPHA2] - y0[ALPHA2]) > self.tol:
+        L = self.layout
+        if np.max(np.abs(y1[L.passive] - y0[L.passive])) > self.tol:
             return
         template = [c for c in self.chunks if c.t0 >= tb0 - 1e-9 and c.t_end <= tb1 + 1e-9 and c.Y is not None]
         if not template or abs(template[0].t0 - tb0) > 1e-9 or abs(template[-1].t_end - tb1) > 1e-9:
             return
-        g0 = y0[POSE]
-        pieces = [_ReplayPiece(c.t0 - tb0, c.H, c.t_end - c.t0, se2_between(g0, c.Y[:, POSE]),
-                               c.Y[:, ENERGY] - y0[ENERGY], c.Y) for c in template]
-        self._replay = _Replay(tb0=tb0, period=T, pieces=pieces, delta=se2_between(g0, y1[POSE]),
-                               energy_per_cycle=y1[ENERGY] - y0[ENERGY], pose=y1[POSE].copy(), energy=y1[ENERGY])
+        g0 = y0[L.pose]
+        pieces = [_ReplayPiece(c.t0 - tb0, c.H, c.t_end - c.t0, se2_between(g0, c.Y[:, L.pose]),
+                               c.Y[:, L.energy] - y0[L.energy], c.Y) for c in template]
+        self._replay = _Replay(tb0=tb0, period=T, pieces=pieces, delta=se2_between(g0, y1[L.pose]),
+                               energy_per_cycle=y1[L.energy] - y0[L.energy], pose=y1[L.pose].copy(),
+                               energy=y1[L.energy])
         self.stats['replay_from'] = tb1
 
     def _replay_step(self):
         rp = self._replay
         piece = rp.pieces[rp.index]
         t0 = rp.tb0 + rp.cycle * rp.period + piece.offset
+        L = self.layout
         Yn = piece.Y.copy()
-        Yn[:, POSE] = se2_compose(rp.pose, piece.pose)
-        Yn[:, ENERGY] = rp.energy + piece.energy
-        chunk = _Chunk(t0, piece.H, Y=Yn, cheb=self.cheb)
+        Yn[:, L.pose] = se2_compose(rp.pose, piece.pose)
+        Yn[:, L.energy] = rp.energy + piece.energy
+        chunk = _Chunk(t0, piece.H, Y=Yn, cheb=self.cheb, width=L.width)
         chunk.t_end = t0 + piece.span
         self.chunks.append(chunk)
         self.stats['replayed'] = self.stats.get('replayed', 0) + 1
@@ -361,22 +489,27 @@ class SwimmerSim:
             rp.pose = se2_compose(rp.pose, rp.delta)
             rp.energy = rp.energy + rp.energy_per_cycle
             self.t_solved = rp.tb0 + rp.cycle * rp.period
-            self._y_end = np.r_[piece.Y[-1, ALPHA2], rp.pose, rp.energy]
+            self._y_end = np.r_[piece.Y[-1, L.passive], rp.pose, rp.energy]
         else:
             self.t_solved = chunk.t_end
             self._y_end = chunk.end_state()
 
     def _guess(self, t, y0):
-        """Initial alpha2 at the nodes: the previous cycle shifted to y0 (exact on a limit cycle)."""
+        """Initial passive angles at the nodes: the previous cycle shifted to y0 (exact on a limit
+        cycle).  y0: scalar (three links, returns (n,)) or (P,) (returns (n, P))."""
         T = self.drive.gait.period
         if self.chunks and self.chunks[0].t0 <= t[0] - T and t[-1] - T <= self.t_solved and \
                 t[0] - T >= self.drive.t_start:
-            prev = self.state(np.append(t - T, t[0] - T))[:, ALPHA2]
+            prev = self.state(np.append(t - T, t[0] - T))[:, self.layout.passive]
+            if np.ndim(y0) == 0:
+                prev = prev[:, 0]
             return prev[:-1] + (y0 - prev[-1])
-        return np.full(t.size, y0)
+        return np.broadcast_to(y0, (t.size,) + np.shape(y0)).copy()
 
     def _chunk_collocation(self, t0, H, y0):
         """One chunk: Newton on the collocation equations a2 = a2(t0) + H Q f(a2)."""
+        if self._chain:
+            return self._chunk_collocation_chain(t0, H, y0)
         cb = self.cheb
         sw = self.sw
         k = sw.stiffness
@@ -426,7 +559,86 @@ class SwimmerSim:
         err = float(np.max(tails)) / self.tol
         return _Chunk(t0, H, Y=Y, cheb=cb), err
 
+    def _chunk_collocation_chain(self, t0, H, y0):
+        """One chunk, any chain: Newton on R = R(t0) + H Q F(R) for the passive joints R (n, P),
+        with the exact block Jacobian dF_p/dr_q = -M_pp^-1 (K e_q + dM_pp/dr_q F + dM_pa/dr_q r_a_dot)."""
+        cb = self.cheb
+        sw = self.sw
+        L = self.layout
+        a, p = list(sw.driven_joints), list(sw.passive_joints)
+        P, n = L.passive_count, cb.n
+        K = sw.stiffness_vector
+        t = t0 + H * cb.s
+        ra, rad = self._drive_columns(t)
+        HQ = H * cb.Q
+        R = self._guess(t, y0[L.passive])
+        R0 = y0[L.passive]
+        eye = np.eye(n * P)
+        Jinv = None
+        last = np.inf
+        for it in range(25):
+            need_jac = Jinv is None
+            geo = sw.local(_assemble(sw, ra, R), derivatives=need_jac)
+            self.stats['physics_calls'] += 1
+            self.stats['newton'] += 1
+            M = geo.M
+            Mpp = M[:, p][:, :, p]
+            Mpp_inv = np.linalg.inv(Mpp)
+            rhs = K * R + np.einsum('nij,nj->ni', M[:, p][:, :, a], rad)
+            F = -np.einsum('nij,nj->ni', Mpp_inv, rhs)
+            if need_jac:
+                dM = geo.dM[:, p]                               # (n, P(q), J, J): dM/dr_q, q passive
+                dpp = dM[:, :, p][:, :, :, p]                   # (n, q, P, P)
+                dpa = dM[:, :, p][:, :, :, a]                   # (n, q, P, A)
+                src = (np.einsum('nqij,nj->niq', dpp, F) + np.einsum('nqij,nj->niq', dpa, rad)
+                       + np.diag(K)[None])                      # (n, P(i), P(q))
+                dF = -np.einsum('nij,njq->niq', Mpp_inv, src)   # dF_i/dR_q at each node
+                # unknowns ordered joint-major: index i * n + node
+                blocks = HQ[None, None, :, :] * np.moveaxis(dF, 0, -1)[:, :, None, :]   # (P, P, n, n)
+                Jinv = np.linalg.inv(eye - blocks.transpose(0, 2, 1, 3).reshape(n * P, n * P))
+            G = (R - R0 - HQ @ F).T.reshape(-1)
+            delta = -(Jinv @ G).reshape(P, n).T
+            size = float(np.max(np.abs(delta)))
+            if not np.isfinite(size):
+                return None, np.inf
+            if size <= 1e-13 * (1.0 + float(np.max(np.abs(R)))):
+                break
+            if size > 0.3 * last:       # slow (simplified Newton): refresh the Jacobian next time
+                Jinv = None if it < 20 else Jinv
+            last = size
+            R = R + delta
+        else:
+            return None, np.inf
+        rpd, xi, tau_a = _chain_rates(sw, ra, rad, R, geo)
+        th = y0[L.theta] + HQ @ xi[:, 2]
+        c, s = np.cos(th), np.sin(th)
+        vx = c * xi[:, 0] - s * xi[:, 1]
+        vy = s * xi[:, 0] + c * xi[:, 1]
+        x0, y0_, _ = y0[L.pose]
+        x = x0 + HQ @ vx
+        yy = y0_ + HQ @ vy
+        E = y0[L.energy] + HQ @ np.einsum('ni,ni->n', rad, tau_a)
+        Y = np.concatenate([R, np.stack([x, yy, th, E], axis=-1), rpd, xi, tau_a], axis=-1)
+        Ltot = sw.total_length
+        tails = cb.tail(np.concatenate([R, np.stack([H * xi[:, 2], H * vx / Ltot, H * vy / Ltot], axis=-1)], axis=-1))
+        err = float(np.max(tails)) / self.tol
+        return _Chunk(t0, H, Y=Y, cheb=cb, width=L.width), err
+
+    def _rhs_chain(self, t, y):
+        self._check_budget()
+        sw, L = self.sw, self.layout
+        ra, rad = self._drive_columns(np.array([t]))
+        rp = y[None, L.passive]
+        geo = sw.local(_assemble(sw, ra, rp))
+        self.stats['physics_calls'] += 1
+        rpd, xi, tau_a = _chain_rates(sw, ra, rad, rp, geo)
+        xi = xi[0]
+        c, s = math.cos(y[L.theta]), math.sin(y[L.theta])
+        return np.r_[rpd[0], c * xi[0] - s * xi[1], s * xi[0] + c * xi[1], xi[2], float(rad[0] @ tau_a[0])]
+
     def _rhs(self, t, y):
+        if self._chain:
+            return self._rhs_chain(t, y)
         self._check_budget()
         a1, a1d = self.drive(t)
         a1, a1d = float(a1), float(a1d)
@@ -444,4 +656,4 @@ class SwimmerSim:
                         atol=self.tol * 1e-2, dense_output=True)
         if not sol.success:
             return None, np.inf
-        return _Chunk(t0, H, sol=sol.sol), 0.0
+        return _Chunk(t0, H, sol=sol.sol, width=self.layout.width), 0.0
