@@ -403,6 +403,9 @@ def _build_model_tables() -> dict[str, tuple[ParamSpec, ...]]:
 
     # The swimmer_simulator node: the model, output rates, pacing, initial state, integration.
     simulator = model + (
+        ParamSpec('swimmer_file', '', 'Swimmer definition (config/swimmers schema): a PATH.yaml or a preset name '
+                  '(four_link_j1, ...); when set it replaces the model parameters above. Empty: the model '
+                  'parameters.', 'string'),
         ParamSpec('rate', 100.0, 'Output rate of joint_states, pose, odom (and /clock) in simulated '
                   'time (Hz).', 'double', lo=0.0, hi=10000.0, lo_open=True),
         ParamSpec('real_time_factor', 1.0, 'Simulated seconds per wall-clock second; 0 = as fast as '
@@ -471,3 +474,15 @@ def model_error(values: dict) -> str | None:
     except ValueError as exc:
         return f'swimmer model refused: {exc}'
     return None
+
+
+def simulator_swimmer(values: dict):
+    """The simulator's Swimmer: ``swimmer_file`` (PATH.yaml or preset name) if set, else MODEL_PARAMS.
+
+    Raises ValueError with a reason.
+    """
+    spec = str(values.get('swimmer_file') or '').strip()
+    if not spec:
+        return model_from(values)
+    from passive_swimmer_ros.physics.definition import resolve_swimmer
+    return resolve_swimmer(spec)

@@ -40,8 +40,10 @@ def swim(sw, gait, cycles, **kw):
 @pytest.mark.parametrize('preset, drives', [('four_link_j1', {1: C1}), ('four_link_j2', {2: C1}),
                                             ('five_link_j1_j3', {1: C1, 3: C3})])
 def test_chain_swim_converges_to_the_exact_limit_cycle(preset, drives):
-    """From rest, the simulated swim contracts onto the physics' exact limit cycle: joint angles,
-    per-cycle displacement (base-link frame), energy through the driven joints, torques."""
+    """From rest, the simulated swim contracts onto the physics' exact limit cycle.
+
+    Joint angles, per-cycle displacement (base-link frame), energy through the driven joints, torques.
+    """
     sw = resolve_swimmer(preset)
     ev = evaluate_chain(sw, drives, PERIOD)
     gait = chain_gait(sw, drives)
@@ -70,8 +72,10 @@ def test_chain_swim_converges_to_the_exact_limit_cycle(preset, drives):
 
 
 def test_chain_collocation_matches_dop853_through_the_transient():
-    """Two passive joints from a non-equilibrium start: collocation and DOP853 agree (same ODE,
-    independent integrators) over the transient, pose and energy included."""
+    """Two passive joints from a non-equilibrium start: collocation and DOP853 agree over the transient.
+
+    Same ODE, independent integrators; pose and energy included.
+    """
     sw = resolve_swimmer('four_link_j1')
     gait = chain_gait(sw, {1: C1}, names=['alpha1'])
     ts = np.linspace(0, 1.5 * PERIOD, 61)
@@ -86,8 +90,10 @@ def test_chain_collocation_matches_dop853_through_the_transient():
 
 
 def test_three_link_layout_and_chain_path_agree():
-    """The three-link fast path and the general chain path integrate the same swim (a Purcell
-    body as a chain with joint 1 driven is the special case; forcing the general path must agree)."""
+    """The three-link fast path and the general chain path integrate the same swim.
+
+    A Purcell body with joint 1 driven is the special case; forcing the general path must agree.
+    """
     sw = resolve_swimmer('purcell')
     k = np.arange(65)
     a = fourier.evaluate_at(C1, k / 64)[0]

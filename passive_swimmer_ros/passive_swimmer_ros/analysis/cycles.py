@@ -105,7 +105,8 @@ class CycleLog:
         record = {'cycle': fig.index, 'displacement': list(fig.displacement),
                   'displacement_middle': se2_between(a.pose, end.pose).tolist(),
                   'speed': fig.speed, 'energy': fig.energy, 'average_power': fig.average_power,
-                  'efficiency': fig.efficiency, 'alpha2_drift': float(abs(end.alpha[1] - a.alpha[1]))}
+                  'efficiency': fig.efficiency, 'alpha2_drift': float(abs(end.alpha[1] - a.alpha[1])),
+                  'joint_drift': float(np.max(np.abs(np.asarray(end.alpha) - np.asarray(a.alpha))))}
         self.cycles.append(fig)
         self.records.append(record)
         self.last = end

@@ -18,7 +18,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from passive_swimmer_ros.nodes.cdr import CdrBatch, raw_publisher, stamp_parts
 from passive_swimmer_ros.physics.reconstruction import se2_compose
 
-LINK_COLORS = ((0.20, 0.45, 0.90), (0.55, 0.55, 0.55), (0.95, 0.55, 0.10))  # driven, middle, passive
+LINK_COLORS = ((0.20, 0.45, 0.90), (0.55, 0.55, 0.55), (0.95, 0.55, 0.10))  # first, inner, last link
 LINK_WIDTH = 0.02
 STAMP = {'sec': ('header.stamp.sec', 'i4'), 'nsec': ('header.stamp.nanosec', 'u4')}
 
@@ -33,12 +33,13 @@ class SimOutput:
     def __init__(self, swimmer, world_frame: str, body_frame: str):
         self.sw = swimmer
         js = JointState()
+        J = swimmer.joint_count
         js.name = list(swimmer.joint_names)
-        js.position = [0.0, 0.0]
-        js.velocity = [0.0, 0.0]
-        js.effort = [0.0, 0.0]
+        js.position = [0.0] * J
+        js.velocity = [0.0] * J
+        js.effort = [0.0] * J
         slots = dict(STAMP)
-        for i in range(2):
+        for i in range(J):
             slots[f'p{i}'] = (f'position[{i}]', 'f8')
             slots[f'v{i}'] = (f'velocity[{i}]', 'f8')
             slots[f'e{i}'] = (f'effort[{i}]', 'f8')
@@ -65,7 +66,7 @@ class SimOutput:
             m.type = Marker.CUBE
             m.action = Marker.ADD
             m.scale.x, m.scale.y, m.scale.z = float(length), LINK_WIDTH, LINK_WIDTH
-            m.color.r, m.color.g, m.color.b = LINK_COLORS[i]
+            m.color.r, m.color.g, m.color.b = LINK_COLORS[0 if i == 0 else 2 if i == swimmer.link_count - 1 else 1]
             m.color.a = 1.0
             ma.markers.append(m)
             mslots[f'sec{i}'] = (f'markers[{i}].header.stamp.sec', 'i4')
@@ -81,8 +82,10 @@ class SimOutput:
         n = out['t'].size
         sec, nsec = stamp_parts(stamps_ns)
         a, ad, tau = out['alpha'], out['alpha_dot'], out['tau']
-        rows = {'js': self.js.fill(n, sec=sec, nsec=nsec, p0=a[:, 0], p1=a[:, 1], v0=ad[:, 0], v1=ad[:, 1],
-                                   e0=tau[:, 0], e1=tau[:, 1])}
+        cols = {}
+        for i in range(a.shape[1]):
+            cols.update({f'p{i}': a[:, i], f'v{i}': ad[:, i], f'e{i}': tau[:, i]})
+        rows = {'js': self.js.fill(n, sec=sec, nsec=nsec, **cols)}
         k = k0 + np.arange(n)
         pidx = np.nonzero(k % pose_every == 0)[0]
         x, y, th = out['pose'][pidx, 0], out['pose'][pidx, 1], out['pose'][pidx, 2]
@@ -97,8 +100,8 @@ class SimOutput:
         if marker_every > 0:
             idx = np.nonzero(k % marker_every == 0)[0]
             if idx.size:
-                links = self.sw.link_poses(a[idx])                     # (m, 3, 3) middle-link frame
-                world = se2_compose(out['pose'][idx][:, None, :], links)   # (m, 3 links, 3)
+                links = self.sw.link_poses(a[idx])                     # (m, N, 3) base-link frame
+                world = se2_compose(out['pose'][idx][:, None, :], links)   # (m, N links, 3)
                 vals = {}
                 for i in range(world.shape[1]):
                     mqz, mqw = _yaw_quat(world[:, i, 2])

@@ -58,11 +58,11 @@ from passive_swimmer_ros.nodes.qos import INPUT_QOS, LATCHED_QOS, STREAM_QOS
 from passive_swimmer_ros.nodes.ros_parameters import ParameterSet, format_parameters
 from passive_swimmer_ros.nodes.runner import RunnableNode, run_node
 from passive_swimmer_ros.nodes.sim_output import SimOutput
-from passive_swimmer_ros.parameters import MODEL_PARAMS, SIMULATOR_PARAMS, model_error, model_from
+from passive_swimmer_ros.parameters import MODEL_PARAMS, SIMULATOR_PARAMS, simulator_swimmer
 from passive_swimmer_ros.physics import evaluate_gait, make_frame
 from passive_swimmer_ros.physics.reconstruction import se2_compose
 from passive_swimmer_ros.physics.drive import Drive, Gait, GaitError, gait_from_samples
-from passive_swimmer_ros.physics.simulation import ALPHA2, ENERGY, POSE, IntegrationError, SwimmerSim
+from passive_swimmer_ros.physics.simulation import IntegrationError, SwimmerSim
 
 NODE_NAME = 'swimmer_simulator'
 FRAME_ID = re.compile(r'^[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*$')
@@ -91,13 +91,19 @@ def simulator_params_error(values: dict) -> str | None:
                     f'/ or spaces; got {values[name]!r})')
     if values['world_frame'] == values['body_frame']:
         return f"world_frame and body_frame must differ (both {values['world_frame']!r})"
-    return model_error(values)
+    try:
+        sw = simulator_swimmer(values)
+    except ValueError as exc:
+        return f'swimmer model refused: {exc}'
+    if not sw.passive_joints:
+        return f'swimmer {sw.name}: no passive joint to simulate (every joint driven)'
+    return None
 
 
-def gait_from_message(msg: JointTrajectory) -> Gait:
-    """The drive of a trajectory_msgs/JointTrajectory (raises GaitError with a reason)."""
+def gait_from_message(msg: JointTrajectory, swimmer=None) -> Gait:
+    """The drive of a trajectory_msgs/JointTrajectory for ``swimmer`` (raises GaitError with a reason)."""
     times = [p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in msg.points]
-    return gait_from_samples(msg.joint_names, times, [p.positions for p in msg.points])
+    return gait_from_samples(msg.joint_names, times, [p.positions for p in msg.points], swimmer=swimmer)
 
 
 # Requests from the callbacks to the loop thread (which owns the simulation state)
@@ -141,7 +147,7 @@ class SwimmerSimulatorNode(RunnableNode):
         self.params = ParameterSet(self, SIMULATOR_PARAMS, cross_check=simulator_params_error,
                                    on_change=self._on_change)
         p = self.params.values
-        self.sw = model_from(p)
+        self.sw = simulator_swimmer(p)
         self._lock = threading.Lock()
         self._requests: deque = deque()
         self._wake = threading.Event()
@@ -190,7 +196,7 @@ class SwimmerSimulatorNode(RunnableNode):
         self._thread = threading.Thread(target=self._loop_guarded, name='simulation', daemon=True)
         self._thread.start()
         self.get_logger().info(f"waiting for a gait on {self.sub_gait.topic_name} "
-                               f"(swimmer {p['swimmer']}, stiffness {p['stiffness']:g}, rate {p['rate']:g} Hz, "
+                               f"(swimmer {self.sw.name}, stiffness {self.sw.stiffness}, rate {p['rate']:g} Hz, "
                                f"real_time_factor {p['real_time_factor']:g})")
         self._publish_status()
 
@@ -209,7 +215,9 @@ class SwimmerSimulatorNode(RunnableNode):
             self._last_message = key
             running = self._last_gait
             try:
-                gait = gait_from_message(msg)
+                with self._lock:
+                    sw = self.sw
+                gait = gait_from_message(msg, sw)
             except GaitError as exc:
                 keep = '; keeping the previous gait' if running is not None else '; still waiting for a gait'
                 self.get_logger().error(f'gait rejected: {exc}{keep}')
@@ -231,7 +239,7 @@ class SwimmerSimulatorNode(RunnableNode):
         try:
             with self._lock:
                 sw, frame = self.sw, self.params.values['frame']
-            ev = evaluate_gait(sw, gait.coefficients, gait.period, frame=frame)
+            ev = evaluate_gait(sw, gait.drive_coefficients(), gait.period, frame=frame)
             d = ev.to_dict()
             return {'speed': d['speed'], 'average_power': d['average_power'],
                     'efficiency': d['efficiency'], 'displacement': d['displacement'],
@@ -375,7 +383,9 @@ class SwimmerSimulatorNode(RunnableNode):
 
     def _new_sim(self):
         p = self.params.values
-        return SwimmerSim(self.sw, pose=p['initial_pose'], alpha2=p['initial_shape'][1],
+        shape = p['initial_shape']
+        return SwimmerSim(self.sw, pose=p['initial_pose'],
+                          passive=[shape[j] if j < len(shape) else 0.0 for j in self.sw.passive_joints],
                           tolerance=p['tolerance'], integrator=p['integrator'],
                           budget=p['integration_budget'], should_stop=self.stop_event.is_set)
 
@@ -440,11 +450,11 @@ class SwimmerSimulatorNode(RunnableNode):
         self._publish_status()
 
     def _apply_params(self, changed: dict):
-        model_keys = {s.name for s in MODEL_PARAMS}
+        model_keys = {s.name for s in MODEL_PARAMS} | {'swimmer_file'}
         p = self.params.values
         if model_keys & changed.keys():
             with self._lock:
-                self.sw = model_from(p)
+                self.sw = simulator_swimmer(p)
             if self.sim is not None:
                 self.sim.set_swimmer(self.sw, self._t_now())
                 self._begin_cycles(self._t_now()) if self.state == 'running' else None
@@ -497,12 +507,11 @@ class SwimmerSimulatorNode(RunnableNode):
 
     def _boundaries(self, t):
         """State at cycle boundaries t (array): pose, shape, energy, pose in the status frame."""
-        y = self.sim.state(t)
-        a1, _ = self.drive(t)
-        r = np.stack([a1, y[:, ALPHA2]], axis=-1)
-        fp = self._frame_pose(y[:, POSE], r)
-        return [Boundary(t=float(t[i]), pose=y[i, POSE], frame_pose=fp[i], alpha=r[i], energy=float(y[i, ENERGY]))
-                for i in range(t.size)]
+        out = self.sim.outputs(t)
+        r = out['alpha']
+        fp = self._frame_pose(out['pose'], r)
+        return [Boundary(t=float(t[i]), pose=out['pose'][i], frame_pose=fp[i], alpha=r[i],
+                         energy=float(out['energy'][i])) for i in range(t.size)]
 
     def _begin_cycles(self, t0):
         n_max = self.params.values['max_cycles']
@@ -553,7 +562,7 @@ class SwimmerSimulatorNode(RunnableNode):
                          'gait_samples': int(self.gait.times.size), 'gait_start': self.cycle.t_start,
                          'gait_start_stamp': float(self._stamps([self.cycle.t_start])[0]) * 1e-9,
                          'cycles_completed': self.cycle.n,
-                         'alpha1_coefficients': self.gait.coefficients})
+                         'alpha1_coefficients': np.atleast_2d(self.gait.coefficients)[0]})
             if self.wall_start is not None:
                 now = time.monotonic()
                 wall = now - self.wall_start

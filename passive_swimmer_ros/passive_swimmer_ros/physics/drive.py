@@ -96,7 +96,8 @@ def gait_from_samples(joint_names, times, positions, swimmer=None) -> Gait:
     """Validate a trajectory (joint names, time_from_start [s], positions (n, joints)).
 
     ``swimmer``: the body driven (default: three links, alpha1 driven, alpha2 passive); every one
-    of its driven joints must be named, its passive joints may be (their positions are ignored)."""
+    of its driven joints must be named, its passive joints may be (their positions are ignored).
+    """
     names = [str(n) for n in joint_names]
     if not names:
         raise GaitError('no joint names')
@@ -181,7 +182,8 @@ def gait_from_samples(joint_names, times, positions, swimmer=None) -> Gait:
 def _check_amplitude(alpha1: np.ndarray, what: str) -> None:
     peak = float(np.max(np.abs(alpha1)))
     if peak > MAX_JOINT_ANGLE * (1 + 1e-9):
-        raise GaitError(f'|{ACTIVE if alpha1.ndim == 1 else "alpha_j"}| reaches {peak:.6g} rad in {what}: beyond {MAX_JOINT_ANGLE:.6g} rad '
+        name = ACTIVE if alpha1.ndim == 1 else 'alpha_j'
+        raise GaitError(f'|{name}| reaches {peak:.6g} rad in {what}: beyond {MAX_JOINT_ANGLE:.6g} rad '
                         f'a link folds through its neighbour')
 
 
@@ -192,9 +194,11 @@ def _smoothstep(u):
 
 
 class Drive:
-    """alpha1(t) in simulation time: ``gait`` with its phase 0 at ``t_start``, optionally blended
-    from an older drive over [blend_start, blend_start + transition] (blend_start >= t_start
-    when the new gait joins at a later phase)."""
+    """The driven joints' angles in simulation time: ``gait`` with its phase 0 at ``t_start``.
+
+    Optionally blended from an older drive over [blend_start, blend_start + transition]
+    (blend_start >= t_start when the new gait joins at a later phase).
+    """
 
     def __init__(self, gait: Gait, t_start: float, previous: 'Drive | None' = None, transition: float = 0.0,
                  blend_start: float | None = None):
@@ -206,8 +210,10 @@ class Drive:
 
     @classmethod
     def joining(cls, gait: Gait, t: float, previous: 'Drive', transition: float) -> 'Drive':
-        """The new gait joins the running drive at time t at the phase whose alpha1 and rate are
-        closest to the running drive's, then takes over over ``transition`` (C2 blend)."""
+        """The new gait joins the running drive at time t, then takes over over ``transition`` (C2 blend).
+
+        It joins at the phase whose angles and rates are closest to the running drive's.
+        """
         a0, da0 = (v[0] for v in previous(np.array([t])))
         tau = np.arange(1024) / 1024
         a, da = gait(tau * gait.period)

@@ -144,6 +144,7 @@ class _Chunk:
     in the chunk by barycentric interpolation (three links: alpha2, x, y, theta, E, alpha2_dot,
     xi, tau1).  DOP853 chunks hold scipy's dense output (state).
     """
+
     __slots__ = ('t0', 'H', 't_end', 'Y', 'cheb', 'sol', 'width')
 
     def __init__(self, t0, H, Y=None, cheb=None, sol=None, width=5):
@@ -226,10 +227,13 @@ class SwimmerSim:
 
     def __init__(self, swimmer, pose=(0.0, 0.0, 0.0), alpha2=0.0, tolerance=1e-9,
                  integrator='collocation', nodes=48, budget=math.inf, should_stop=None, passive=None):
-        """``budget``: wall seconds one :meth:`advance` (one output batch) may take; beyond it, or
+        """A simulation of ``swimmer`` from ``pose`` and the passive joints at rest (or given).
+
+        ``budget``: wall seconds one :meth:`advance` (one output batch) may take; beyond it, or
         when ``should_stop()`` turns true, the integration raises :class:`IntegrationError`.
         ``passive``: initial angles of the passive joints (in passive_joints order; default
-        ``alpha2`` for each)."""
+        ``alpha2`` for each).
+        """
         if integrator not in ('collocation', 'dop853'):
             raise ValueError(f"integrator must be collocation or dop853 (got {integrator!r})")
         if not swimmer.passive_joints:
@@ -495,8 +499,10 @@ class SwimmerSim:
             self._y_end = chunk.end_state()
 
     def _guess(self, t, y0):
-        """Initial passive angles at the nodes: the previous cycle shifted to y0 (exact on a limit
-        cycle).  y0: scalar (three links, returns (n,)) or (P,) (returns (n, P))."""
+        """Initial passive angles at the nodes: the previous cycle shifted to y0 (exact on a limit cycle).
+
+        y0: scalar (three links, returns (n,)) or (P,) (returns (n, P)).
+        """
         T = self.drive.gait.period
         if self.chunks and self.chunks[0].t0 <= t[0] - T and t[-1] - T <= self.t_solved and \
                 t[0] - T >= self.drive.t_start:
@@ -560,8 +566,10 @@ class SwimmerSim:
         return _Chunk(t0, H, Y=Y, cheb=cb), err
 
     def _chunk_collocation_chain(self, t0, H, y0):
-        """One chunk, any chain: Newton on R = R(t0) + H Q F(R) for the passive joints R (n, P),
-        with the exact block Jacobian dF_p/dr_q = -M_pp^-1 (K e_q + dM_pp/dr_q F + dM_pa/dr_q r_a_dot)."""
+        """One chunk, any chain: Newton on R = R(t0) + H Q F(R) for the passive joints R (n, P).
+
+        The exact block Jacobian: dF_p/dr_q = -M_pp^-1 (K e_q + dM_pp/dr_q F + dM_pa/dr_q r_a_dot).
+        """
         cb = self.cheb
         sw = self.sw
         L = self.layout
