@@ -476,8 +476,8 @@ def model_error(values: dict) -> str | None:
     return None
 
 
-def simulator_swimmer(values: dict):
-    """The simulator's Swimmer: ``swimmer_file`` (PATH.yaml or preset name) if set, else MODEL_PARAMS.
+def node_swimmer(values: dict):
+    """A node's Swimmer: ``swimmer_file`` (PATH.yaml or preset name) if set, else the MODEL_PARAMS.
 
     Raises ValueError with a reason.
     """

@@ -146,3 +146,49 @@ def test_chain_simulator_refuses_gaits_missing_a_driven_joint_and_bad_swimmer_fi
         rc = proc.stop()
     assert_clean_exit(proc, rc)
 
+
+
+@pytest.mark.ros
+def test_four_link_optimizer_publishes_three_joint_gait_the_simulator_swims():
+    """gait_optimizer with swimmer_file four_link_j1, its gait swum by the simulator.
+
+    ~/optimal_gait carries alpha1..alpha3 and ~/fourier_coefficients one row per joint; the
+    simulator swims that gait at the physics' speed.
+    """
+    from diagnostic_msgs.msg import DiagnosticStatus
+    from std_msgs.msg import Float64MultiArray
+    from std_srvs.srv import Trigger
+    from trajectory_msgs.msg import JointTrajectory
+
+    sw = resolve_swimmer('four_link_j1')
+    domain = new_domain()
+    opt = NodeProcess.module('passive_swimmer_ros.nodes.gait_optimizer', domain, ros_args=[
+        '-p', 'swimmer_file:=four_link_j1', '-p', 'fourier_order:=1', '-p', 'waypoints:=64'])
+    sim = NodeProcess.module(MODULE, domain, ros_args=[
+        '-p', 'swimmer_file:=four_link_j1', '-p', 'real_time_factor:=20.0', '-p', 'max_cycles:=16',
+        '-r', 'gait:=gait_optimizer/optimal_gait'])
+    try:
+        with RosClient(domain) as cl:
+            status = cl.collect(DiagnosticStatus, '/swimmer_simulator/status', latched=True)
+            cl.spin_until(lambda: status, 20, 'simulator up', sim)
+            res = cl.call(Trigger, '/gait_optimizer/optimize_speed', timeout=120, proc=opt)
+            assert res.success, res.message
+            gaits = cl.collect(JointTrajectory, '/gait_optimizer/optimal_gait', latched=True)
+            coeffs = cl.collect(Float64MultiArray, '/gait_optimizer/fourier_coefficients', latched=True)
+            cl.spin_until(lambda: gaits and coeffs, 10, 'latched results', opt)
+            cl.spin_until(lambda: latest(status)['state'] == 'finished', 60, 'the swim', sim)
+            st = latest(status)
+    finally:
+        rc_sim, rc_opt = sim.stop(), opt.stop()
+    assert_clean_exit(sim, rc_sim)
+    assert_clean_exit(opt, rc_opt)
+    g, c = gaits[-1], coeffs[-1]
+    assert g.joint_names == ['alpha1', 'alpha2', 'alpha3'] and len(g.points) == 65
+    assert [d.size for d in c.layout.dim] == [3, 4] and c.layout.dim[0].label == 'joint:alpha1,alpha2,alpha3'
+    mat = np.array(c.data).reshape(3, 4)
+    period = mat[0, 0]
+    assert np.all(mat[:, 0] == period)
+    # the published passive joints are the physics' response to the published drive
+    ev = evaluate_chain(sw, {1: mat[0, 1:]}, period)
+    assert float(st['predicted_speed']) == pytest.approx(ev.speed, rel=1e-6)
+    assert abs(float(st['speed_error_percent'])) < 1.0

@@ -40,9 +40,11 @@ from passive_swimmer_ros.nodes.qos import LATCHED_QOS, SERVICE_QOS, STREAM_QOS
 from passive_swimmer_ros.nodes.ros_parameters import ParameterSet, format_parameters
 from passive_swimmer_ros.nodes.runner import RunnableNode, run_node
 from passive_swimmer_ros.optimize import optimize_gait
-from passive_swimmer_ros.parameters import OPTIMIZER_PARAMS, model_error, model_from
+from passive_swimmer_ros.parameters import OPTIMIZER_PARAMS, SIMULATOR_PARAMS, find, model_error, node_swimmer
 
 NODE_NAME = 'gait_optimizer'
+# the optimizer's table and the swimmer as a definition file or preset (any chain), as in swimmer_simulator
+NODE_PARAMS = OPTIMIZER_PARAMS + (find(SIMULATOR_PARAMS, 'swimmer_file'),)
 
 OBJECTIVES = {'optimize_speed': 'speed', 'optimize_efficiency': 'efficiency',
               'optimize_fully_actuated': 'fully-actuated'}
@@ -56,7 +58,7 @@ Latched results: ~/optimal_gait (trajectory_msgs/JointTrajectory), ~/fourier_coe
   (std_msgs/Float64MultiArray), ~/summary (diagnostic_msgs/DiagnosticStatus).
 Progress: ~/progress (std_msgs/String, JSON per iteration).
 Parameters:
-{format_parameters(OPTIMIZER_PARAMS)}"""
+{format_parameters(NODE_PARAMS)}"""
 
 
 def _duration(t: float) -> Duration:
@@ -100,20 +102,23 @@ def trajectory_message(joint_names, t, r, r_dot, period, stamp) -> JointTrajecto
 
 
 def coefficients_message(alpha1, alpha2, period, joint_names) -> Float64MultiArray:
-    a1 = [float(x) for x in alpha1]
-    a2 = [float(x) for x in alpha2]
-    n = max(len(a1), len(a2))
-    a1 += [0.0] * (n - len(a1))
-    a2 += [0.0] * (n - len(a2))
+    return coefficient_rows_message([alpha1, alpha2], period, joint_names)
+
+
+def coefficient_rows_message(rows, period, joint_names) -> Float64MultiArray:
+    """One row per joint (alpha1..alpha{N-1}): period, c0, c1, s1, ... (zero-padded to one order)."""
+    rows = [[float(x) for x in r] for r in rows]
+    n = max(len(r) for r in rows)
+    rows = [r + [0.0] * (n - len(r)) for r in rows]
     order = (n - 1) // 2
     labels = ['period', 'c0'] + [f'{p}{i}' for i in range(1, order + 1) for p in ('c', 's')]
     msg = Float64MultiArray()
     msg.layout.dim = [
-        MultiArrayDimension(label='joint:' + ','.join(joint_names), size=2, stride=2 * (n + 1)),
+        MultiArrayDimension(label='joint:' + ','.join(joint_names), size=len(rows), stride=len(rows) * (n + 1)),
         MultiArrayDimension(label=','.join(labels), size=n + 1, stride=n + 1),
     ]
     msg.layout.data_offset = 0
-    msg.data = [float(period)] + a1 + [float(period)] + a2
+    msg.data = [v for r in rows for v in [float(period)] + r]
     return msg
 
 
@@ -123,13 +128,19 @@ def optimizer_params_error(values: dict) -> str | None:
     if values['waypoints'] < need:
         return (f"waypoints must be >= 4 fourier_order + 4 = {need} for fourier_order "
                 f"{values['fourier_order']} (got {values['waypoints']})")
+    if str(values.get('swimmer_file') or '').strip():
+        try:
+            node_swimmer(values)
+        except ValueError as exc:
+            return f'swimmer model refused: {exc}'
+        return None
     return model_error(values)
 
 
 class GaitOptimizerNode(RunnableNode):
     def __init__(self, node_name: str = NODE_NAME, **kwargs):
         super().__init__(node_name, **kwargs)
-        self.params = ParameterSet(self, OPTIMIZER_PARAMS, cross_check=optimizer_params_error)
+        self.params = ParameterSet(self, NODE_PARAMS, cross_check=optimizer_params_error)
         self._services_group = ReentrantCallbackGroup()
         self._lock = threading.Lock()
         self._busy: dict = {}
@@ -167,7 +178,7 @@ class GaitOptimizerNode(RunnableNode):
             self._busy = {'objective': objective, 'start': time.monotonic(), 'iteration': 0}
             params = self.params.snapshot()
             try:
-                sw = model_from(params)
+                sw = node_swimmer(params)
             except ValueError as exc:
                 response.success = False
                 response.message = f'bad swimmer model: {exc}'
@@ -186,7 +197,8 @@ class GaitOptimizerNode(RunnableNode):
 
     @staticmethod
     def _describe(p: dict) -> str:
-        return (f"swimmer {p['swimmer']}, stiffness {p['stiffness']:g}, drag_ratio {p['drag_ratio']:g}, "
+        return (f"swimmer {p.get('swimmer_file') or p['swimmer']}, stiffness {p['stiffness']:g}, "
+                f"drag_ratio {p['drag_ratio']:g}, "
                 f"fourier_order {p['fourier_order']}, joint_limit {p['joint_limit']:g} rad, "
                 f"frame {p['frame']}")
 
@@ -237,8 +249,9 @@ class GaitOptimizerNode(RunnableNode):
         joint_names = list(res.evaluation.swimmer.joint_names)
         t, r, r_dot = res.sample(params['waypoints'])
         self.pub_gait.publish(trajectory_message(joint_names, t, r, r_dot, float(res.period), stamp))
-        self.pub_coeffs.publish(coefficients_message(res.alpha1_coefficients, res.alpha2_coefficients,
-                                                     res.period, joint_names))
+        rows = ([res.alpha1_coefficients, res.alpha2_coefficients] if len(joint_names) == 2
+                else list(res.evaluation.coefficients))
+        self.pub_coeffs.publish(coefficient_rows_message(rows, res.period, joint_names))
         self._publish_summary(objective, params, res, message, level)
 
     def _publish_summary(self, objective, params, res, message, level):

@@ -58,7 +58,7 @@ from passive_swimmer_ros.nodes.qos import INPUT_QOS, LATCHED_QOS, STREAM_QOS
 from passive_swimmer_ros.nodes.ros_parameters import ParameterSet, format_parameters
 from passive_swimmer_ros.nodes.runner import RunnableNode, run_node
 from passive_swimmer_ros.nodes.sim_output import SimOutput
-from passive_swimmer_ros.parameters import MODEL_PARAMS, SIMULATOR_PARAMS, simulator_swimmer
+from passive_swimmer_ros.parameters import MODEL_PARAMS, SIMULATOR_PARAMS, node_swimmer
 from passive_swimmer_ros.physics import evaluate_gait, make_frame
 from passive_swimmer_ros.physics.reconstruction import se2_compose
 from passive_swimmer_ros.physics.drive import Drive, Gait, GaitError, gait_from_samples
@@ -92,7 +92,7 @@ def simulator_params_error(values: dict) -> str | None:
     if values['world_frame'] == values['body_frame']:
         return f"world_frame and body_frame must differ (both {values['world_frame']!r})"
     try:
-        sw = simulator_swimmer(values)
+        sw = node_swimmer(values)
     except ValueError as exc:
         return f'swimmer model refused: {exc}'
     if not sw.passive_joints:
@@ -147,7 +147,7 @@ class SwimmerSimulatorNode(RunnableNode):
         self.params = ParameterSet(self, SIMULATOR_PARAMS, cross_check=simulator_params_error,
                                    on_change=self._on_change)
         p = self.params.values
-        self.sw = simulator_swimmer(p)
+        self.sw = node_swimmer(p)
         self._lock = threading.Lock()
         self._requests: deque = deque()
         self._wake = threading.Event()
@@ -454,7 +454,7 @@ class SwimmerSimulatorNode(RunnableNode):
         p = self.params.values
         if model_keys & changed.keys():
             with self._lock:
-                self.sw = simulator_swimmer(p)
+                self.sw = node_swimmer(p)
             if self.sim is not None:
                 self.sim.set_swimmer(self.sw, self._t_now())
                 self._begin_cycles(self._t_now()) if self.state == 'running' else None
