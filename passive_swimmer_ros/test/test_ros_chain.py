@@ -192,3 +192,41 @@ def test_four_link_optimizer_publishes_three_joint_gait_the_simulator_swims():
     ev = evaluate_chain(sw, {1: mat[0, 1:]}, period)
     assert float(st['predicted_speed']) == pytest.approx(ev.speed, rel=1e-6)
     assert abs(float(st['speed_error_percent'])) < 1.0
+
+
+@pytest.mark.ros
+def test_bringup_with_a_four_link_preset_records_a_bag_that_analyze_reads(tmp_path):
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from ros_helpers import ROOT
+
+    from passive_swimmer_ros.analysis.animation import motion_from_bag
+    from passive_swimmer_ros.analysis.recorded import analyze_bag
+    from passive_swimmer_ros.nodes.environment import ros_environment
+    out = tmp_path / 'run'
+    domain = new_domain()
+    r = subprocess.run([sys.executable, '-m', 'passive_swimmer_ros.nodes.bringup', '--swimmer', 'four_link_j1',
+                        '--fourier-order', '1', '--cycles', '3', '--output', str(out), '--domain-id', str(domain),
+                        '--json'], capture_output=True, text=True, timeout=240, env=ros_environment(domain),
+                       cwd=str(ROOT))
+    assert r.returncode == 0, r.stdout + r.stderr
+    s = json.loads(r.stdout)
+    sim, opt = s['simulation'], s['optimizer']
+    assert sim['cycles'] == 3 and sim['predicted_speed'] == pytest.approx(opt['speed'], rel=1e-6)
+    res = analyze_bag(out / 'bag', keep_series=True)
+    assert res.series.alpha.shape[1] == 3
+    assert any('driven joint(s) alpha1 (' in n for n in res.notes), res.notes     # recognised from the efforts
+    assert len(res.cycles) >= 1
+    # vs the optimizer's exact prediction: cycle 2 still holds ~0.6 % of the two passive joints' transient
+    assert abs(res.comparison['speed']['relative_error']) < 0.01
+    assert abs(res.comparison['energy']['relative_error']) < 0.005
+    exe = str(Path(sys.executable).with_name('passive-swimmer'))
+    cli = subprocess.run([exe, 'analyze', str(out / 'bag'), '--json', '--png', str(tmp_path / 'swim.png')],
+                         capture_output=True, text=True, timeout=120, cwd=str(ROOT))
+    assert cli.returncode == 0, cli.stderr
+    assert json.loads(cli.stdout)['cycles'] and (tmp_path / 'swim.png').stat().st_size > 0
+    motion = motion_from_bag(out / 'bag', max_frames=5)
+    assert motion.swimmer.link_count == 4 and motion.r.shape == (5, 3)

@@ -163,3 +163,16 @@ def test_chain_blend_between_gaits_is_continuous():
     assert np.allclose(a0, a1, atol=1e-9) and np.allclose(d0, d1, atol=1e-6)
     tt = np.linspace(2.0, 6.0, 4001)
     assert np.max(np.abs(np.diff(new(tt)[0], axis=0))) < 0.01
+
+
+def test_recorded_swim_recognises_the_driven_joints_from_the_efforts():
+    """analysis.recorded: passive joints carry exactly -k alpha; the driven joints' torques do not."""
+    from passive_swimmer_ros.analysis.recorded import Series, _joint_columns, driven_joints
+    sw = resolve_swimmer('five_link_j1_j3')
+    sim = swim(sw, chain_gait(sw, {1: C1, 3: C3}), 3)
+    out = sim.outputs(np.linspace(0, 2 * PERIOD, 200))
+    series = Series(t=out['t'], alpha=out['alpha'], alpha_dot=out['alpha_dot'], effort=out['tau'],
+                    log_time=np.zeros(200), pose_t=out['t'], pose=out['pose'])
+    assert driven_joints(series) == sw.driven_joints == (0, 2)
+    assert _joint_columns(['alpha3', 'alpha1', 'alpha4', 'alpha2']) == [1, 3, 0, 2]
+    assert _joint_columns(['a', 'b']) == [0, 1]              # the three-link convention: by position

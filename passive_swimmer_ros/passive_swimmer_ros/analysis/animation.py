@@ -171,6 +171,9 @@ def motion_from_bag(path, swimmer=None, fps: float = 20.0, speedup: float = 1.0,
         series, summaries = load(reader, js, ps, summary)
     if swimmer is None:
         swimmer = _swimmer_from_summary(summaries[-1][1] if summaries else {})
+    if swimmer.joint_count != series.alpha.shape[1]:
+        raise ValueError(f'the bag records {series.alpha.shape[1]} joints; swimmer {swimmer.name} has '
+                         f'{swimmer.joint_count}: give the swimmer that swam')
     t0 = series.t[0] + start
     t_end = series.t[-1] if duration is None else min(series.t[-1], t0 + duration)
     if t_end <= t0:
@@ -188,6 +191,13 @@ def motion_from_bag(path, swimmer=None, fps: float = 20.0, speedup: float = 1.0,
 
 def _swimmer_from_summary(values: dict):
     from ..parameters import model_from
+    spec = values.get('swimmer_file')
+    if isinstance(spec, str) and spec.strip():      # any chain: the definition file or preset the nodes used
+        from ..physics.definition import resolve_swimmer
+        try:
+            return resolve_swimmer(spec)
+        except ValueError:
+            pass
     params = {s.name: s.default for s in MODEL_PARAMS}
     for spec in MODEL_PARAMS:
         if spec.name in values:

@@ -3,7 +3,9 @@
 Inputs, found by topic-name suffix (namespaces allowed) and type:
 
 * ``.../joint_states`` (sensor_msgs/JointState): joints ``alpha1`` (active) and ``alpha2``
-  (passive); position, velocity, effort = [tau1 actuator torque, tau2 spring torque];
+  (passive); position, velocity, effort = [tau1 actuator torque, tau2 spring torque]; any chain:
+  joints ``alpha1..alpha{N-1}``, effort = actuator torque of a driven joint, spring torque
+  -k_j alpha_j of a passive one (the passive joints are recognised by that exact relation);
 * ``.../pose`` (geometry_msgs/PoseStamped, frame ``world``): the middle link;
 * optionally ``.../summary`` (diagnostic_msgs/DiagnosticStatus, the optimizer's latched
   summary; values are strings): ``period``, ``alpha1_coefficients`` and the predictions
@@ -22,7 +24,7 @@ Per cycle [t0, t0 + T] the figures are :func:`passive_swimmer_ros.analysis.cycle
 (the simulator's own ~/status uses the same function): displacement g = pose(t0)^-1 pose(t0 + T)
 in the middle-link frame at t0, speed = |(g_x, g_y)| / T, average power = E / T, efficiency =
 |g_x| / E, with E = integral of tau1 * alpha1_dot dt (the actuator's work; over a periodic cycle it
-equals the dissipated energy, the spring's work cancelling).
+equals the dissipated energy, the spring's work cancelling); any chain: the sum over the driven joints.
 
 Problems with the recording raise :class:`RecordedSwimError` (a ValueError) with the reason;
 a bag that cannot be read at all raises it too (with the reader's reason).
@@ -60,9 +62,9 @@ class Series:
     """Uniform arrays of the recorded signals (time = header stamps, s)."""
 
     t: np.ndarray
-    alpha: np.ndarray          # (n, 2) alpha1, alpha2
-    alpha_dot: np.ndarray      # (n, 2)
-    effort: np.ndarray         # (n, 2) tau1, tau2
+    alpha: np.ndarray          # (n, J) alpha1 .. alphaJ (J = 2 for three links)
+    alpha_dot: np.ndarray      # (n, J)
+    effort: np.ndarray         # (n, J) tau1 .. tauJ
     log_time: np.ndarray       # (n,) ns, for mapping wall times to stamps
     pose_t: np.ndarray
     pose: np.ndarray           # (m, 3) x, y, theta (unwrapped)
@@ -194,15 +196,14 @@ def load(reader: BagReader, joint_states: str, pose: str, summary: str | None):
         if msg.topic == joint_states:
             js = store.deserialize_cdr(msg.data, JOINT_STATE_TYPE)
             if indices is None:
-                names = list(js.name)
-                indices = [names.index(j) if j in names else i for i, j in enumerate(('alpha1', 'alpha2'))]
-            if len(js.position) < 2 or len(js.velocity) < 2 or len(js.effort) < 2:
+                indices = _joint_columns(list(js.name))
+            need = max(indices) + 1
+            if len(js.position) < need or len(js.velocity) < need or len(js.effort) < need:
                 continue
-            i1, i2 = indices
             t.append(_stamp(js))
-            alpha.append((js.position[i1], js.position[i2]))
-            alpha_dot.append((js.velocity[i1], js.velocity[i2]))
-            effort.append((js.effort[i1], js.effort[i2]))
+            alpha.append([js.position[i] for i in indices])
+            alpha_dot.append([js.velocity[i] for i in indices])
+            effort.append([js.effort[i] for i in indices])
             log_time.append(msg.log_time)
         elif msg.topic == pose:
             ps = store.deserialize_cdr(msg.data, POSE_TYPE)
@@ -225,6 +226,33 @@ def load(reader: BagReader, joint_states: str, pose: str, summary: str | None):
                     alpha_dot=np.asarray(alpha_dot)[order], effort=np.asarray(effort)[order],
                     log_time=np.asarray(log_time)[order], pose_t=np.asarray(pose_t)[pose_order], pose=xyt)
     return series, summaries
+
+
+def _joint_columns(names: list) -> list:
+    """Message columns of alpha1 .. alphaJ (J = the number of alpha<j> names, at least 2).
+
+    A missing name takes its position (the three-link convention).
+    """
+    J = max(2, sum(1 for n in names if n.startswith('alpha') and n[5:].isdigit()))
+    return [names.index(f'alpha{j}') if f'alpha{j}' in names else j - 1 for j in range(1, J + 1)]
+
+
+def driven_joints(series: Series) -> tuple:
+    """0-based joints whose effort is not a spring torque -k alpha (k > 0): the actuated ones.
+
+    The simulator publishes -k_j alpha_j exactly for a passive joint; an actuator torque M r_dot is
+    never proportional to the angle over a swim.  Joint 1 if every joint looks passive.
+    """
+    a, e = series.alpha, series.effort
+    driven = []
+    for j in range(a.shape[1]):
+        aa = float(a[:, j] @ a[:, j])
+        c = float(a[:, j] @ e[:, j]) / aa if aa > 0 else 0.0
+        scale = max(float(np.max(np.abs(e[:, j]))), 1e-300)
+        spring = aa > 0 and c < 0 and float(np.max(np.abs(e[:, j] - c * a[:, j]))) <= 1e-9 * scale
+        if not spring:
+            driven.append(j)
+    return tuple(driven) or (0,)
 
 
 # ---------------------------------------------------------------------------------- period, phase
@@ -324,9 +352,10 @@ def _integral(t: np.ndarray, y: np.ndarray, a: float, b: float) -> float:
     return float(np.trapezoid(yy, tt))
 
 
-def measure_cycle(series: Series, index: int, t0: float, period: float) -> CycleFigures:
+def measure_cycle(series: Series, index: int, t0: float, period: float, driven=(0,)) -> CycleFigures:
     t1 = t0 + period
-    power = series.effort[:, 0] * series.alpha_dot[:, 0]
+    d = list(driven)
+    power = np.sum(series.effort[:, d] * series.alpha_dot[:, d], axis=1)
     return cycle_figures(index, t0, period, _pose_at(series, t0), _pose_at(series, t1),
                          _integral(series.t, power, t0, t1))
 
@@ -402,7 +431,11 @@ def analyze_bag(path: str | Path, *, joint_states: str | None = None, pose: str 
     if not starts:
         raise RecordedSwimError(f'no complete cycle of period {period:.6g} s in the recording '
                        f'({end - start:.6g} s of data after the start)')
-    cycles = [measure_cycle(series, skipped + i, s, period) for i, s in enumerate(starts)]
+    driven = driven_joints(series) if series.alpha.shape[1] > 2 else (0,)
+    if series.alpha.shape[1] > 2:
+        notes.append(f'{series.alpha.shape[1]} joints; energy through the driven joint(s) '
+                     f'{", ".join(f"alpha{j + 1}" for j in driven)} (the others carry spring torques)')
+    cycles = [measure_cycle(series, skipped + i, s, period, driven) for i, s in enumerate(starts)]
     return SwimAnalysis(bag=str(path), topics={'joint_states': js_topic, 'pose': pose_topic,
                                                'summary': summary_topic},
                         period=period, period_source=period_source, phase_source=phase_source,

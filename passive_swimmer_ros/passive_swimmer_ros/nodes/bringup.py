@@ -67,12 +67,35 @@ def _option(ap, flag: str, spec: ParamSpec, default=None, what: str = ''):
     ap.add_argument(flag, type=_checked(spec), default=default, help=(what or spec.description) + extra)
 
 
+def _swimmer_type(text: str):
+    """--swimmer: the table's swimmer choices, else any chain: a preset name or a PATH.yaml (absolute)."""
+    try:
+        return _checked(OPTIMIZER_SPEC['swimmer'])(text)
+    except argparse.ArgumentTypeError as exc:
+        from passive_swimmer_ros.physics.definition import resolve_swimmer
+        try:
+            resolve_swimmer(text)
+        except ValueError as err:
+            raise argparse.ArgumentTypeError(f'{exc}; nor a swimmer definition: {err}') from None
+        return str(Path(text).expanduser().resolve()) if text.lower().endswith(('.yaml', '.yml')) else text
+
+
+def _model_args(swimmer: str, stiffness: float) -> list:
+    """The nodes' swimmer parameters: swimmer:= for the table's choices, swimmer_file:= for a chain."""
+    if OPTIMIZER_SPEC['swimmer'].check(swimmer)[1] is None:
+        return ['-p', f'swimmer:={swimmer}', '-p', f'stiffness:={float(stiffness)!r}']
+    return ['-p', f'swimmer_file:={swimmer}']
+
+
 def parse_args(argv):
     ap = argparse.ArgumentParser(
         prog='passive_swimmer_bringup',
         description='Run the gait optimizer, the swimmer simulator and the bag recorder together: '
                     'optimize a gait, swim it for a few cycles, record everything, print a summary.')
-    _option(ap, '--swimmer', OPTIMIZER_SPEC['swimmer'], what='swimmer geometry')
+    sp = OPTIMIZER_SPEC['swimmer']
+    ap.add_argument('--swimmer', type=_swimmer_type, default=sp.default,
+                    help=f'swimmer geometry ({sp.allowed()}, or any chain: a preset such as four_link_j1 or a '
+                         f'PATH.yaml; default {sp.default})')
     ap.add_argument('--objective', default='speed', choices=tuple(OBJECTIVES),
                     help='gait to optimize (default speed); fully-actuated gaits are swum with alpha2 passive')
     _option(ap, '--stiffness', OPTIMIZER_SPEC['stiffness'], what='passive joint stiffness k')
@@ -185,7 +208,7 @@ class Bringup:
     # ------------------------------------------------------------------ children
     def start_children(self):
         a = self.args
-        model = ['-p', f'swimmer:={a.swimmer}', '-p', f'stiffness:={float(a.stiffness)!r}']
+        model = _model_args(a.swimmer, a.stiffness)
         if not a.no_record:
             topics = '[' + ', '.join(f"'{t}'" for t in RECORDED_TOPICS) + ']'
             self.children['bag_recorder'] = Child('bag_recorder', 'passive_swimmer_ros.nodes.bag_recorder',
