@@ -102,9 +102,8 @@ def test_three_link_layout_and_chain_path_agree():
     sim = swim(sw, gait, 3, alpha2=0.2)
     y_fast = sim.state(ts)
 
-    class General(S.SwimmerSim):
-        _chain = True
-    gen = General(sw, tolerance=1e-10, alpha2=0.2)
+    gen = S.SwimmerSim(sw, tolerance=1e-10, alpha2=0.2)
+    gen._chain = True
     gen.start(D.Drive(gait, 0.0), 0.0)
     assert np.max(np.abs(gen.state(ts) - y_fast)) < 1e-8
     assert S.StateLayout.of(sw) == S.StateLayout(1, 1)

@@ -18,6 +18,7 @@ import math
 import time
 from collections import deque
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -33,40 +34,40 @@ class StateLayout:
     passive_count: int
     driven_count: int
 
-    @property
+    @cached_property
     def passive(self):
         return slice(0, self.passive_count)
 
-    @property
+    @cached_property
     def pose(self):
         return slice(self.passive_count, self.passive_count + 3)
 
-    @property
+    @cached_property
     def theta(self):
         return self.passive_count + 2
 
-    @property
+    @cached_property
     def energy(self):
         return self.passive_count + 3
 
-    @property
+    @cached_property
     def width(self):
         return self.passive_count + 4
 
-    @property
+    @cached_property
     def state(self):
         return slice(0, self.width)
 
-    @property
+    @cached_property
     def passive_rate(self):
         return slice(self.width, self.width + self.passive_count)
 
-    @property
+    @cached_property
     def xi(self):
         b = self.width + self.passive_count
         return slice(b, b + 3)
 
-    @property
+    @cached_property
     def tau(self):
         b = self.width + self.passive_count + 3
         return slice(b, b + self.driven_count)
@@ -241,6 +242,8 @@ class SwimmerSim:
                              f'(every joint follows the drive)')
         self.sw = swimmer
         self.layout = StateLayout.of(swimmer)
+        # not the three-link layout (alpha1 driven, alpha2 passive): the general path
+        self._chain = swimmer.joint_count != 2 or swimmer.driven_joints != (0,)
         self.tol = float(tolerance)
         self.integrator = integrator
         self.cheb = _Cheb(int(nodes))
@@ -344,11 +347,6 @@ class SwimmerSim:
         return dict(t=t, alpha=np.stack([a1, a2], -1), alpha_dot=np.stack([a1d, a2d], -1),
                     tau=np.stack([tau1, -self.sw.stiffness * a2], -1), pose=y[:, POSE], xi=xi,
                     energy=y[:, ENERGY])
-
-    @property
-    def _chain(self) -> bool:
-        """Not the three-link layout (one driven joint alpha1, one passive alpha2): the general path."""
-        return self.sw.joint_count != 2 or self.sw.driven_joints != (0,)
 
     def _drive_columns(self, t):
         """Driven angles and rates at times t, (m, A) each."""
@@ -510,6 +508,8 @@ class SwimmerSim:
             if np.ndim(y0) == 0:
                 prev = prev[:, 0]
             return prev[:-1] + (y0 - prev[-1])
+        if np.ndim(y0) == 0:
+            return np.full(t.size, y0)
         return np.broadcast_to(y0, (t.size,) + np.shape(y0)).copy()
 
     def _chunk_collocation(self, t0, H, y0):
