@@ -9,6 +9,8 @@
     drag_ratio: 2.0
     drag_coefficient: 1.0
     link_lengths: [0.3333333333333333, 0.3333333333333333, 0.3333333333333333]
+    # or any chain: a definition file (PATH.yaml) or preset name (four_link_j1, ...); replaces the model above
+    swimmer_file: ''
     # output
     rate: 100.0                      # joint_states, pose, odom (and /clock) per simulated second
     real_time_factor: 1.0            # simulated s per wall s; 0 = as fast as possible
