@@ -209,18 +209,18 @@ def test_bringup_with_a_four_link_preset_records_a_bag_that_analyze_reads(tmp_pa
     out = tmp_path / 'run'
     domain = new_domain()
     r = subprocess.run([sys.executable, '-m', 'passive_swimmer_ros.nodes.bringup', '--swimmer', 'four_link_j1',
-                        '--fourier-order', '1', '--cycles', '3', '--output', str(out), '--domain-id', str(domain),
+                        '--fourier-order', '1', '--cycles', '5', '--output', str(out), '--domain-id', str(domain),
                         '--json'], capture_output=True, text=True, timeout=240, env=ros_environment(domain),
                        cwd=str(ROOT))
     assert r.returncode == 0, r.stdout + r.stderr
     s = json.loads(r.stdout)
     sim, opt = s['simulation'], s['optimizer']
-    assert sim['cycles'] == 3 and sim['predicted_speed'] == pytest.approx(opt['speed'], rel=1e-6)
+    assert sim['cycles'] == 5 and sim['predicted_speed'] == pytest.approx(opt['speed'], rel=1e-6)
     res = analyze_bag(out / 'bag', keep_series=True)
     assert res.series.alpha.shape[1] == 3
     assert any('driven joint(s) alpha1 (' in n for n in res.notes), res.notes     # recognised from the efforts
     assert len(res.cycles) >= 1
-    # vs the optimizer's exact prediction: cycle 2 still holds ~0.6 % of the two passive joints' transient
+    # vs the optimizer's exact prediction (the first cycles still hold ~0.6 % of the passive joints' transient)
     assert abs(res.comparison['speed']['relative_error']) < 0.01
     assert abs(res.comparison['energy']['relative_error']) < 0.005
     exe = str(Path(sys.executable).with_name('passive-swimmer'))
