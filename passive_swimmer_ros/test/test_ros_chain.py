@@ -129,6 +129,13 @@ def test_chain_simulator_refuses_gaits_missing_a_driven_joint_and_bad_swimmer_fi
     proc = NodeProcess.module(MODULE, domain, ros_args=['-p', f'swimmer_file:={bad}'])
     rc = proc.proc.wait(timeout=60)
     assert rc == 2 and 'unknown key(s) colour' in proc.output()
+    from passive_swimmer_ros.nodes.swimmer_simulator import simulator_params_error
+    from passive_swimmer_ros.parameters import SIMULATOR_PARAMS
+    v = {spec.name: spec.default for spec in SIMULATOR_PARAMS}
+    v.update(swimmer_file='four_link_j1', frame='middle')       # the middle link of an even chain
+    assert 'needs an odd number of links' in simulator_params_error(v)
+    v.update(swimmer_file='five_link_j1_j3')
+    assert simulator_params_error(v) is None
 
     proc = NodeProcess.module(MODULE, domain, ros_args=['-p', 'swimmer_file:=five_link_j1_j3',
                                                         '-p', 'real_time_factor:=4.0'])

@@ -97,6 +97,10 @@ def simulator_params_error(values: dict) -> str | None:
         return f'swimmer model refused: {exc}'
     if not sw.passive_joints:
         return f'swimmer {sw.name}: no passive joint to simulate (every joint driven)'
+    try:
+        make_frame(sw, values['frame'])
+    except ValueError as exc:
+        return f'frame {values["frame"]}: {exc}'
     return None
 
 
