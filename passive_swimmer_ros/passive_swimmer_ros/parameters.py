@@ -424,6 +424,9 @@ def _build_model_tables() -> dict[str, tuple[ParamSpec, ...]]:
 
     # The swimmer_simulator node: the model, output rates, pacing, initial state, integration.
     simulator = model + (
+        ParamSpec('swimmer_file', '', 'Swimmer definition (config/swimmers schema): a PATH.yaml or a preset name '
+                  '(four_link_j1, ...); when set it replaces the model parameters above. Empty: the model '
+                  'parameters.', 'string'),
         ParamSpec('rate', 100.0, 'Output rate of joint_states, pose, odom (and /clock) in simulated '
                   'time (Hz).', 'double', lo=0.0, hi=10000.0, lo_open=True),
         ParamSpec('real_time_factor', 1.0, 'Simulated seconds per wall-clock second; 0 = as fast as '
@@ -592,3 +595,15 @@ FOXGLOVE_PARAMS = (
     StringListSpec('topics', list(FOXGLOVE_TOPICS), 'ROS topics served as Foxglove channels (relative names '
                    "resolve in the node's namespace).", 'string_array', read_only=True),
 )
+
+
+def node_swimmer(values: dict):
+    """A node's Swimmer: ``swimmer_file`` (PATH.yaml or preset name) if set, else the MODEL_PARAMS.
+
+    Raises ValueError with a reason.
+    """
+    spec = str(values.get('swimmer_file') or '').strip()
+    if not spec:
+        return model_from(values)
+    from passive_swimmer_ros.physics.definition import resolve_swimmer
+    return resolve_swimmer(spec)

@@ -554,7 +554,8 @@ def efficiency_table(study: Study, kind: str, points: int = EFFICIENCY_FRONT_POI
     """Figs. 10(c) / 11(c) at speeds a user would run: efficiency |g_x|/E of the passive swimmer and
     of the fully actuated swimmer at the same speed, at points of the passive speed-efficiency
     Pareto front (maximum efficiency subject to speed >= v) from its slowest point to the speed
-    optimum.  (A passive efficiency "optimum" has a vanishing speed: no comparison there.)"""
+    optimum.  (A passive efficiency "optimum" has a vanishing speed: no comparison there.)
+    """
     from ..optimize.pareto import pareto_front
     o = study.options
     sw = study.swimmer(kind)

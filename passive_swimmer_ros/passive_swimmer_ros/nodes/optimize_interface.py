@@ -30,7 +30,7 @@ from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import KeyValue
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from passive_swimmer_ros.parameters import MODEL_PARAMS, OPTIMIZER_PARAMS, model_from
+from passive_swimmer_ros.parameters import MODEL_PARAMS, OPTIMIZER_PARAMS, node_swimmer
 
 OBJECTIVES = ('speed', 'efficiency', 'fully-actuated')
 """What the request's ``objective`` may say (also accepted with '_' for '-' and in any case)."""
@@ -63,7 +63,7 @@ def _swimmer_override(text: str) -> dict:
 
 def passive_joint_count(values: Mapping) -> int:
     """Passive joints of the swimmer the values describe (1 for the three-link swimmers)."""
-    sw = model_from(dict(values))
+    sw = node_swimmer(dict(values))
     passive = getattr(sw, 'passive_joints', None)
     return len(passive) if passive is not None else 1
 
@@ -80,6 +80,8 @@ def request_parameters(request, params: Mapping, cross_check: Callable[[dict], s
     if objective not in OBJECTIVES:
         raise ValueError(f'objective must be one of {", ".join(OBJECTIVES)} (got {request.objective!r})')
     overrides = _swimmer_override(str(request.swimmer))
+    if overrides and 'swimmer_file' in values:
+        values['swimmer_file'] = ''          # the request's swimmer replaces the node's definition file
     stiffness = [float(k) for k in request.stiffness]
     if request.fourier_order:
         overrides['fourier_order'] = int(request.fourier_order)
@@ -106,7 +108,7 @@ def request_parameters(request, params: Mapping, cross_check: Callable[[dict], s
         if err:
             raise ValueError(err)
     try:
-        model_from(values)
+        node_swimmer(values)
     except ValueError as exc:
         raise ValueError(f'swimmer model refused: {exc}') from None
     values['objective'] = objective
@@ -115,7 +117,7 @@ def request_parameters(request, params: Mapping, cross_check: Callable[[dict], s
 
 def optimizer_arguments(values: Mapping) -> tuple[object, dict]:
     """(swimmer model, keyword arguments of optimize_gait) for the values of request_parameters."""
-    swimmer = model_from(dict(values))
+    swimmer = node_swimmer(dict(values))     # swimmer_file (a definition file or preset) or the model
     kwargs = {'objective': values['objective'], 'fourier_order': int(values['fourier_order']),
               'joint_limit': float(values['joint_limit']), 'frame': values['frame'],
               'waypoints': int(values['waypoints']), 'max_iterations': int(values['max_iterations'])}
