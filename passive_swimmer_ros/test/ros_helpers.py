@@ -38,7 +38,9 @@ def new_domain() -> int:
 
     Each id is claimed with an exclusive lock on /tmp/passive_swimmer_ros_domain_<id>.lock, held
     until this process exits, so concurrent test runs (several engineers, CI) never share a
-    domain.  Ids are handed out in turn; when all are taken, it waits for one.
+    domain.  Ids are handed out in turn; when every free id is already this process's, the one it
+    handed out longest ago is reused (its test has ended and its nodes are gone: a run has more
+    ROS tests than ids); only when it holds none does it wait for another process to let one go.
     """
     import fcntl
     with _lock:
@@ -57,6 +59,10 @@ def new_domain() -> int:
                     continue
                 _held[d] = f
                 _next[0] = start + i + 1
+                return d
+            if _held:                           # reuse this process's oldest id
+                d = next(iter(_held))
+                _held[d] = _held.pop(d)             # now the newest
                 return d
             if time.monotonic() > deadline:
                 raise RuntimeError('no free ROS domain id for the test (all locked)')

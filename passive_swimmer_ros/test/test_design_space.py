@@ -47,7 +47,8 @@ def test_samples_stay_in_range_and_repeat_with_the_seed(method):
 
 @pytest.mark.parametrize('text, why', [
     ('link.4=0.2', 'links 1..3'), ('stiffness.1=0.1', 'not passive'), ('length=1', 'unknown design'),
-    ('stiffness=0', f'({STIFFNESS_RANGE[0]:g}, '), ('stiffness=-1', f'({STIFFNESS_RANGE[0]:g}, '),
+    ('stiffness=0', f'stiffness must be a number >= {STIFFNESS_RANGE[0]:g}'),
+    ('stiffness=-1', f'stiffness must be a number >= {STIFFNESS_RANGE[0]:g}'),
     ('link.1=1.5', '[0.001, 0.999]'),
     ('fourier_order=2.5', 'integer'), ('fourier_order=40', 'fourier_order must be'), ('drag_ratio=abc', 'numbers'),
     ('stiffness', 'NAME=VALUES'), ('link.1=0.3:0.1:0', 'N must be'), ('stiffness=-1:1:3:log', 'log range'),

@@ -27,7 +27,7 @@ from passive_swimmer_ros.nodes.gait_optimizer import optimizer_params_error
 from passive_swimmer_ros.nodes.optimize_interface import (feedback, fill_result, optimizer_arguments,
                                                           request_parameters)
 from passive_swimmer_ros.optimize import optimize_gait
-from passive_swimmer_ros.parameters import OPTIMIZER_PARAMS
+from passive_swimmer_ros.parameters import MAX_FOURIER_ORDER, OPTIMIZER_PARAMS
 from passive_swimmer_ros.physics.gait import evaluate_gait
 from ros_helpers import RosClient, new_domain
 
@@ -129,7 +129,7 @@ def test_swimmer_definition_text():
     ({'objective': ''}, 'objective must be one of speed, efficiency, fully-actuated'),
     ({'objective': 'fastest'}, 'objective must be one of'),
     ({'objective': 'speed', 'swimmer': 'eel'}, 'swimmer must be one of purcell, tlink'),
-    ({'objective': 'speed', 'fourier_order': 9}, 'fourier_order must be'),
+    ({'objective': 'speed', 'fourier_order': MAX_FOURIER_ORDER + 1}, 'fourier_order must be'),
     ({'objective': 'speed', 'joint_limit': 4.0}, 'joint_limit must be'),
     ({'objective': 'speed', 'joint_limit': float('nan')}, 'joint_limit must be'),
     ({'objective': 'speed', 'stiffness': [-1.0]}, 'stiffness must be'),
@@ -294,9 +294,10 @@ def test_service_round_trip(ros):
     assert len(res.trajectory.points) == server.params['waypoints'] + 1
     summary = {kv.key: kv.value for kv in res.summary}
     assert summary['swimmer'] == 'tlink' and float(summary['stiffness']) == 0.02
-    assert float(summary['speed']) == res.forward_speed
+    assert abs(float(summary['forward_speed'])) == pytest.approx(res.forward_speed, rel=1e-12)
     assert server.params == before                      # a request never changes the parameters
-    bad = cl.call(OptimizeGait, '/gait_optimizer/optimize', _request(objective='speed', fourier_order=9))
+    bad = cl.call(OptimizeGait, '/gait_optimizer/optimize',
+                  _request(objective='speed', fourier_order=MAX_FOURIER_ORDER + 1))
     assert not bad.success and bad.message.startswith('refused: fourier_order must be')
 
 

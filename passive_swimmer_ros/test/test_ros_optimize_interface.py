@@ -69,7 +69,7 @@ def test_service_overrides_apply_to_the_request_only_and_match_the_physics(optim
     ev = evaluate_gait(make_swimmer('tlink', stiffness=0.02), np.array(s['alpha1_coefficients']), res.period,
                        frame='com-mean')
     assert ev.efficiency == pytest.approx(res.efficiency, rel=1e-6)
-    assert ev.speed == pytest.approx(res.forward_speed, rel=1e-6)
+    assert ev.forward_displacement / ev.period == pytest.approx(res.forward_speed, rel=1e-6)
     pos = np.array([p.positions for p in res.trajectory.points])
     assert res.trajectory.joint_names == ['alpha1', 'alpha2'] and len(res.trajectory.points) == 101
     assert np.max(np.abs(pos)) <= 1.5 + 1e-6 and np.allclose(pos[0], pos[-1], atol=1e-12)

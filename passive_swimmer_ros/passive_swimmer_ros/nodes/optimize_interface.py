@@ -218,7 +218,7 @@ def fill_result(target, result, values: Mapping | None = None, message: str | No
     joint_names = getattr(ev.swimmer, 'joint_names', ('alpha1', 'alpha2'))
     target.trajectory = joint_trajectory(joint_names, t, r, r_dot, float(result.period), stamp)
     target.period = float(result.period)
-    target.forward_speed = float(ev.speed)
+    target.forward_speed = float(ev.forward_displacement / ev.period)   # |g_x| / T: along the body, its way
     target.efficiency = float(ev.efficiency)
     if not all(math.isfinite(x) for x in (target.period, target.forward_speed, target.efficiency)):
         target.success = False
