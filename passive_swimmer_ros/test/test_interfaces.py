@@ -187,11 +187,11 @@ def test_result_fields_agree_with_an_independent_evaluation(speed_result):
     np.testing.assert_allclose(vel[:-1], fd, atol=0.02 * np.abs(vel).max())
     # speed and efficiency: a fresh evaluation of the same drive at the same period
     ev = evaluate_gait(res.evaluation.swimmer, res.alpha1_coefficients, T, frame=values['frame'], waypoints=256)
-    assert response.forward_speed == pytest.approx(ev.speed, rel=1e-6)
+    assert response.forward_speed == pytest.approx(ev.forward_displacement / T, rel=1e-6)   # |g_x| / T
     assert response.efficiency == pytest.approx(ev.efficiency, rel=1e-6)
     assert response.forward_speed > 0
     summary = {kv.key: kv.value for kv in response.summary}
-    assert float(summary['speed']) == response.forward_speed      # repr round-trips exactly
+    assert abs(float(summary['forward_speed'])) == response.forward_speed      # repr round-trips exactly
     assert summary['swimmer'] == 'tlink' and summary['objective'] == 'speed'
     assert summary['success'] == 'true'
     assert float(summary['fourier_order']) == 1 and summary['frame'] == values['frame']
@@ -325,8 +325,10 @@ def test_action_feedback_and_result(ros):
         assert iterations[0] >= 1 and iterations == sorted(iterations)
         assert all(math.isfinite(f.objective) for f in feedbacks)
         assert all(f.stage.startswith('speed') for f in feedbacks)
-        # the last feedback's objective value is the optimum's speed (the objective being maximised)
-        assert feedbacks[-1].objective == pytest.approx(result.forward_speed, rel=1e-6)
+        # the last feedback's objective value is the optimum's speed (the objective being maximised:
+        # the net speed |g_xy| / T, which the summary reports as net_speed)
+        summary = {kv.key: kv.value for kv in result.summary}
+        assert feedbacks[-1].objective == pytest.approx(float(summary['net_speed']), rel=1e-6)
     finally:
         ac.destroy()
 

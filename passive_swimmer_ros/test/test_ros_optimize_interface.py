@@ -87,7 +87,7 @@ def test_service_empty_fields_use_the_parameters_and_bad_fields_are_refused(opti
     assert res.success, res.message
     s = _summary(res.summary)
     assert s['swimmer'] == 'purcell' and s['stiffness'] == 0.01 and s['fourier_order'] == 4
-    assert res.forward_speed == pytest.approx(float(s['speed']), rel=1e-12) and res.period > 0
+    assert res.forward_speed == pytest.approx(abs(float(s['forward_speed'])), rel=1e-12) and res.period > 0
     for fields, word in (({'objective': 'fast'}, 'objective'), ({'objective': 'speed', 'swimmer': 'eel'}, 'swimmer'),
                          ({'objective': 'speed', 'stiffness': [-1.0]}, 'stiffness'),
                          ({'objective': 'speed', 'stiffness': [0.1, 0.2, 0.3]}, 'stiffness'),
