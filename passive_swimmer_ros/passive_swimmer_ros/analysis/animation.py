@@ -198,6 +198,9 @@ def _swimmer_from_summary(values: dict):
             return resolve_swimmer(spec)
         except ValueError:
             pass
+    described = values.get('link_lengths') is not None and values.get('passive_joints') is not None
+    if values.get('kind') == 'chain' and described:
+        return _chain_from_summary(values)      # the optimizer's summary describes the chain itself
     params = {s.name: s.default for s in MODEL_PARAMS}
     for spec in MODEL_PARAMS:
         if spec.name in values:
@@ -207,6 +210,20 @@ def _swimmer_from_summary(values: dict):
             if err is None:
                 params[spec.name] = checked
     return model_from(params)
+
+
+def _chain_from_summary(values: dict):
+    """A serial chain from the summary's kind, link_lengths, passive_joints (1-based) and stiffnesses."""
+    from ..physics import make_chain
+    passive = [int(j) for j in values['passive_joints']]
+    per_joint = values.get('stiffnesses')
+    if isinstance(per_joint, dict) and all(str(j) in per_joint for j in passive):
+        stiffness = [float(per_joint[str(j)]) for j in passive]
+    else:
+        stiffness = float(values.get('stiffness') or 0.01)
+    return make_chain([float(x) for x in values['link_lengths']], passive=passive, stiffness=stiffness,
+                      drag_ratio=float(values.get('drag_ratio', 2.0)),
+                      drag_coefficient=float(values.get('drag_coefficient', 1.0)))
 
 
 # ------------------------------------------------------------------------------------------------
