@@ -333,8 +333,8 @@ def cmd_evaluate(args):
     else:
         kind = 'passive (' + d['alpha2_model'] + ' limit cycle)' if ev.passive else 'fully actuated'
         print(f'{sw.name} swimmer, {kind}, period {ev.period:g} s, frame {ev.frame}')
-        keys = ['displacement', 'speed', 'energy', 'average_power', 'efficiency', 'path_length',
-                'lighthill_efficiency', 'max_abs_alpha', 'max_abs_torque']
+        keys = ['displacement', 'forward_speed', 'net_speed', 'direction', 'energy', 'average_power', 'efficiency',
+                'path_length', 'lighthill_efficiency', 'max_abs_alpha', 'max_abs_torque']
         print_table(d, keys + (['alpha2_coefficients'] if sw.joint_count == 2 else []))
         for label, key in (('drive', 'drive_coefficients'), ('passive', 'passive_coefficients')):
             for j, c in d[key].items():
@@ -483,7 +483,7 @@ def cmd_optimize(args):
                     for j, c in d[key].items():
                         print(f'{label} joint {j}: {_fmt(c)}')
             three = ['alpha1_coefficients', 'alpha2_coefficients'] if sw.joint_count == 2 else []
-            print_table(d, three + ['period', 'displacement', 'speed',
+            print_table(d, three + ['period', 'frame', 'displacement', 'forward_speed', 'net_speed', 'direction',
                             'energy', 'average_power', 'efficiency', 'path_length', 'lighthill_efficiency',
                             'max_abs_alpha', 'max_abs_torque', 'iterations', 'evaluations', 'wall_time',
                             'displacement_per_path_length', 'g_x', 's', 'power', 'speed_at_power',

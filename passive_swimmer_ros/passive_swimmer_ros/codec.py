@@ -84,7 +84,8 @@ def read_values(values: Iterable) -> dict:
 
 
 OPTIMIZER_SUMMARY_KEYS = (
-    'objective', 'converged', 'period', 'speed', 'average_power', 'efficiency', 'energy_driven_joint',
+    'objective', 'converged', 'period', 'frame', 'speed', 'forward_speed', 'net_speed', 'direction', 'average_power',
+    'efficiency', 'energy_driven_joint',
     'displacement', 'displacement_middle', 'alpha1_coefficients', 'alpha2_coefficients', 'iterations',
     'message')
 """Keys the optimizer's ``~/summary`` always carries after a run with a gait (and the model
@@ -92,8 +93,9 @@ parameters); readers: the bring-up, the recorded-swim analysis."""
 
 SIMULATOR_STATUS_KEYS = (
     'sequence', 'state', 'sim_time', 'messages_published', 'frame', 'gait_period', 'gait_start_stamp',
-    'cycles_completed', 'alpha1_coefficients', 'mean_speed', 'mean_average_power', 'mean_efficiency',
-    'mean_over_cycles', 'cycle_speeds', 'last_cycle_displacement', 'predicted_speed',
+    'cycles_completed', 'alpha1_coefficients', 'mean_speed', 'mean_forward_speed', 'mean_net_speed',
+    'mean_average_power', 'mean_efficiency', 'mean_over_cycles', 'cycle_speeds', 'last_cycle_displacement',
+    'predicted_speed', 'predicted_forward_speed', 'predicted_net_speed',
     'predicted_average_power', 'predicted_efficiency', 'speed_error_percent', 'achieved_real_time_factor')
 """Keys of the simulator's ``~/status`` once cycles are complete (``sequence``, ``state``,
 ``sim_time``, ``messages_published`` and ``frame`` always)."""

@@ -144,7 +144,7 @@ def test_optimum_reports_chain_keys_and_respects_per_joint_limits():
     assert d['joint_names'] == ['alpha1', 'alpha2', 'alpha3']
     assert set(d['drive_coefficients']) == {'1'} and set(d['passive_coefficients']) == {'2', '3'}
     assert len(d['max_abs_alpha']) == 3 and np.all(np.array(d['max_abs_alpha']) <= np.array(lim) + 2e-3)
-    assert d['forward_speed'] * d['period'] == pytest.approx(d['displacement'][0])
+    assert d["forward_speed"] * d["period"] == pytest.approx(abs(d["displacement"][0]))
     assert d['net_speed'] == d['speed'] and d['frame'] == 'com-mean'
     fa = optimize_gait(FOUR, 'fully-actuated', fourier_order=2)
     assert fa.success, fa.message

@@ -465,8 +465,9 @@ def optimum_summary(res) -> dict:
     """JSON-ready summary of an OptimizationResult (every figure of evaluate, plus extras)."""
     ev = res.evaluation
     d = {'objective': res.objective, 'period': res.period, 'frequency': 1 / res.period,
-         'forward_displacement': ev.forward_displacement, 'forward_speed': ev.forward_displacement / res.period,
-         'speed': ev.speed, 'displacement': ev.displacement.tolist(), 'energy': ev.energy,
+         'frame': ev.frame, 'direction': ev.direction, 'forward_displacement': ev.forward_displacement,
+         'forward_speed': ev.forward_speed, 'net_speed': ev.net_speed, 'speed': ev.speed,
+         'displacement': ev.displacement.tolist(), 'energy': ev.energy,
          'average_power': ev.average_power, 'efficiency': ev.efficiency, 'path_length': ev.path_length,
          'displacement_per_path_length': ev.forward_displacement / ev.path_length if ev.path_length else 0.0,
          'lighthill_efficiency': ev.lighthill_efficiency, 'max_abs_alpha': ev.max_abs_alpha.tolist(),

@@ -5,7 +5,9 @@ Per cycle [t0, t0 + T], from the poses F(t0), F(t0 + T) of a body frame and the 
 delivered through the driven joint over the cycle (SPEC section 1):
 
 * displacement g = F(t0)^-1 F(t0 + T) (x, y, theta in the frame at t0);
-* speed = |(g_x, g_y)| / T;  average power = E / T;  efficiency = |g_x| / E (NaN if E <= 0).
+* forward_speed = |g_x| / T (along the frame's x axis at t0, the paper's g_x / T), net_speed =
+  |(g_x, g_y)| / T (SPEC's ``speed``, its alias here);  average power = E / T;  efficiency =
+  |g_x| / E (NaN if E <= 0).
 """
 from __future__ import annotations
 
@@ -16,7 +18,7 @@ import numpy as np
 
 from passive_swimmer_ros.physics.reconstruction import se2_between
 
-FIGURES = ('speed', 'energy', 'average_power', 'efficiency')
+FIGURES = ('forward_speed', 'net_speed', 'speed', 'energy', 'average_power', 'efficiency')
 
 
 @dataclass(frozen=True)
@@ -26,9 +28,15 @@ class CycleFigures:
     period: float
     displacement: tuple[float, float, float]
     energy: float
-    speed: float
+    forward_speed: float
+    net_speed: float
     average_power: float
     efficiency: float
+
+    @property
+    def speed(self) -> float:
+        """SPEC's name of the net speed |(g_x, g_y)| / T."""
+        return self.net_speed
 
     @property
     def t_end(self) -> float:
@@ -41,7 +49,8 @@ def cycle_figures(index: int, t_start: float, period: float, pose_start, pose_en
     energy = float(energy)
     return CycleFigures(index=int(index), t_start=float(t_start), period=float(period),
                         displacement=tuple(float(v) for v in g), energy=energy,
-                        speed=float(math.hypot(g[0], g[1]) / period), average_power=energy / period,
+                        forward_speed=float(abs(g[0]) / period), net_speed=float(math.hypot(g[0], g[1]) / period),
+                        average_power=energy / period,
                         efficiency=float(abs(g[0]) / energy) if energy > 0 else float('nan'))
 
 
@@ -105,7 +114,8 @@ class CycleLog:
         fig = cycle_figures(self.n + 1, a.t, self.period, a.frame_pose, end.frame_pose, end.energy - a.energy)
         record = {'cycle': fig.index, 'displacement': list(fig.displacement),
                   'displacement_middle': se2_between(a.pose, end.pose).tolist(),
-                  'speed': fig.speed, 'energy': fig.energy, 'average_power': fig.average_power,
+                  'forward_speed': fig.forward_speed, 'net_speed': fig.net_speed, 'speed': fig.speed,
+                  'energy': fig.energy, 'average_power': fig.average_power,
                   'efficiency': fig.efficiency, 'alpha2_drift': float(abs(end.alpha[1] - a.alpha[1])),
                   'joint_drift': float(np.max(np.abs(np.asarray(end.alpha) - np.asarray(a.alpha))))}
         self.cycles.append(fig)

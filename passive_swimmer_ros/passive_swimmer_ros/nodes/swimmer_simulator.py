@@ -248,7 +248,8 @@ class SwimmerSimulatorNode(RunnableNode):
                 sw, frame = self.sw, self.params.values['frame']
             ev = evaluate_gait(sw, gait.drive_coefficients(), gait.period, frame=frame)
             d = ev.to_dict()
-            return {'speed': d['speed'], 'average_power': d['average_power'],
+            return {'speed': d['speed'], 'forward_speed': d['forward_speed'], 'net_speed': d['net_speed'],
+                    'average_power': d['average_power'],
                     'efficiency': d['efficiency'], 'displacement': d['displacement'],
                     'displacement_middle': d['displacement_middle'], 'energy': d['energy_driven_joint'],
                     'frame': frame, 'exact': gait.kind == 'fourier'}
@@ -549,7 +550,8 @@ class SwimmerSimulatorNode(RunnableNode):
             log = self.get_logger().info if now - self._last_cycle_log > 0.5 or n <= 3 \
                 else self.get_logger().debug
             self._last_cycle_log = now
-            log(f"cycle {n}: speed {rec['speed']:.6g}, power {rec['average_power']:.6g}, "
+            log(f"cycle {n}: forward speed {rec['forward_speed']:.6g} (net {rec['net_speed']:.6g}), "
+                f"power {rec['average_power']:.6g}, "
                 f"efficiency {rec['efficiency']:.6g}, alpha2 drift {rec['alpha2_drift']:.2e}")
         n_max = self.params.values['max_cycles']
         if n_max > 0 and self.cycle.n >= n_max and self.state == 'running':
@@ -595,7 +597,8 @@ class SwimmerSimulatorNode(RunnableNode):
             if hist:
                 vals.update({'last_cycle_' + k: v for k, v in hist[-1].items() if k != 'cycle'})
                 mean = self.cycle.means()
-                vals.update({'mean_speed': mean['speed'], 'mean_average_power': mean['average_power'],
+                vals.update({'mean_speed': mean['speed'], 'mean_forward_speed': mean['forward_speed'],
+                             'mean_net_speed': mean['net_speed'], 'mean_average_power': mean['average_power'],
                              'mean_efficiency': mean['efficiency'],
                              'mean_over_cycles': [c.index for c in self.cycle.settled()],
                              'cycle_speeds': [c.speed for c in self.cycle.cycles]})
@@ -603,6 +606,8 @@ class SwimmerSimulatorNode(RunnableNode):
             if self.prediction:
                 pr = self.prediction
                 vals.update({'predicted_speed': float(pr['speed']),
+                             'predicted_forward_speed': float(pr['forward_speed']),
+                             'predicted_net_speed': float(pr['net_speed']),
                              'predicted_average_power': float(pr['average_power']),
                              'predicted_efficiency': float(pr['efficiency']),
                              'predicted_displacement': pr['displacement'],

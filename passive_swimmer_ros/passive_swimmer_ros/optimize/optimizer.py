@@ -24,7 +24,7 @@ from scipy.optimize import minimize
 from ..parameters import MAX_FOURIER_ORDER, MAX_JOINT_ANGLE, MAX_WAYPOINTS, PERIOD_RANGE
 from ..physics import fourier
 from ..physics.frames import DEFAULT_FRAME, check_frame, make_frame
-from ..physics.gait import GaitEvaluation, evaluate_gait
+from ..physics.gait import GaitEvaluation, evaluate_gait, travel_aligned_phase
 from ..physics.passive import LimitCycleError, TransferFunction, TransferMatrix
 from .problem import FullyActuatedProblem, PassiveProblem
 
@@ -377,8 +377,7 @@ def optimize_passive(swimmer, objective='speed', fourier_order=4, joint_limit=2.
                                   iterations=iters, evaluations=problem.evaluations,
                                   wall_time=time.perf_counter() - t0, seeds=len(seeds))
     c, T = problem.unpack(best)
-    drives = _drive_dict(swimmer, c)
-    ev = evaluate_gait(swimmer, drives, T, frame=frame, waypoints=max(128, waypoints))
+    drives, ev = travel_aligned(swimmer, _drive_dict(swimmer, c), T, frame=frame, waypoints=max(128, waypoints))
     extra = {'corner_period': Tc, 'period_over_corner_period': T / Tc}
     if objective == 'efficiency':
         ev2 = evaluate_gait(swimmer, drives, 2 * T, frame=frame, waypoints=max(128, waypoints))
@@ -400,6 +399,24 @@ def optimize_passive(swimmer, objective='speed', fourier_order=4, joint_limit=2.
                               alpha2_coefficients=ev.alpha2_coefficients,
                               period=T, evaluation=ev, iterations=iters, evaluations=problem.evaluations,
                               wall_time=wall, seeds=len(seeds), extra=extra, converged=converged)
+
+
+def travel_aligned(swimmer, drives, period, prescribed=None, frame=DEFAULT_FRAME, waypoints=128):
+    """(drives, evaluation) of the gait started at the phase where it travels along the frame's x axis.
+
+    The optimizers maximise the net translation |g_xy| (independent of where the cycle starts);
+    the paper's g_x is the same number once the cycle starts at that phase (travel_aligned_phase),
+    so reported forward and net speeds agree.  A time shift of every joint's series changes
+    nothing physical; the passive joints' limit cycle shifts with the drive.
+    """
+    ev = evaluate_gait(swimmer, drives, period, prescribed, frame=frame, waypoints=waypoints)
+    delta = travel_aligned_phase(ev)
+    if delta == 0.0:
+        return drives, ev
+    drives = {j: fourier.time_shift(c, delta) for j, c in drives.items()}
+    if prescribed:
+        prescribed = {j: fourier.time_shift(c, delta) for j, c in prescribed.items()}
+    return drives, evaluate_gait(swimmer, drives, period, prescribed, frame=frame, waypoints=waypoints)
 
 
 def _drive_dict(swimmer, c):
@@ -472,7 +489,8 @@ def optimize_fully_actuated(swimmer, fourier_order=4, joint_limit=2.0, frame=DEF
     series = {j + 1: cr[j] for j in range(J)}
     drives = {k: v for k, v in series.items() if k - 1 in swimmer.driven_joints}
     prescribed = {k: v for k, v in series.items() if k - 1 not in swimmer.driven_joints}
-    ev = evaluate_gait(swimmer, drives, T, prescribed, frame=frame, waypoints=max(128, waypoints))
+    drives, ev = travel_aligned(swimmer, drives, T, prescribed, frame=frame, waypoints=max(128, waypoints))
+    cr = ev.coefficients
     eta2 = float(o['f'])
     g = o['g']
     extra = {'displacement_per_path_length': eta2, 'g_x': float(np.hypot(g[0], g[1])),

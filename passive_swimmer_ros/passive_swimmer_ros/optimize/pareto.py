@@ -20,7 +20,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 from ..physics.frames import DEFAULT_FRAME
-from .optimizer import EFFICIENCY_MAX_CAP, corner_period, optimize_gait
+from .optimizer import EFFICIENCY_MAX_CAP, corner_period, optimize_gait, travel_aligned
 from .problem import PassiveProblem
 
 DEFAULT_POINTS = 8
@@ -128,8 +128,9 @@ def pareto_front(swimmer, points=DEFAULT_POINTS, fourier_order=4, joint_limit=2.
         x = x_new
         c, T = problem.unpack(x)
         vv, _, eta = _speed_efficiency(problem.evaluate(x))
+        aligned, _ = travel_aligned(swimmer, {1: np.asarray(c, float)}, T, frame=frame)
         front.append({'speed': float(vv), 'efficiency': float(eta), 'period': float(T),
-                      'alpha1_coefficients': c.tolist(), 'speed_optimum': False})
+                      'alpha1_coefficients': np.asarray(aligned[1]).tolist(), 'speed_optimum': False})
         if progress is not None:
             progress(f'{swimmer.kind}: v >= {v:.4g}: efficiency {eta:.5g} at T = {T:.4g} s')
     front.reverse()
@@ -141,6 +142,9 @@ def pareto_front(swimmer, points=DEFAULT_POINTS, fourier_order=4, joint_limit=2.
                  'alpha2_coefficients': res_fa.alpha2_coefficients.tolist()} for p in front]
     return {'swimmer': swimmer.kind, 'stiffness': swimmer.stiffness, 'frame': problem.frame.name,
             'fourier_order': int(fourier_order), 'joint_limit': float(joint_limit),
+            'speed_definition': '|g_xy| / T (net translation per cycle over the period; zero net rotation, so the '
+                                'same in every body frame; each point\'s coefficients start at the phase where it '
+                                'equals the forward speed g_x / T in the frame)',
             'efficiency_definition': '|g_xy| / E (translation per cycle over energy per cycle; zero net rotation)',
             'front': front, 'fully_actuated_front': fa_front, 'fully_actuated_g_over_s': g_fa,
             'speed_optimum': {'speed': float(v_star), 'efficiency': float(eta_star), 'period': float(res_v.period)},

@@ -108,6 +108,18 @@ def fit(samples, order: int) -> np.ndarray:
     return out
 
 
+def time_shift(coefficients, delta) -> np.ndarray:
+    """Series of alpha(tau + delta) from those of alpha(tau) (last axis c0, c1, s1, ...): exact."""
+    c = np.asarray(coefficients, dtype=float)
+    k = np.arange(1, (c.shape[-1] - 1) // 2 + 1)
+    b = 2 * np.pi * k * float(delta)
+    cb, sb = np.cos(b), np.sin(b)
+    out = c.copy()
+    out[..., 1::2] = c[..., 1::2] * cb + c[..., 2::2] * sb
+    out[..., 2::2] = c[..., 2::2] * cb - c[..., 1::2] * sb
+    return out
+
+
 def to_complex(coefficients) -> np.ndarray:
     """Complex amplitudes z_k = c_k - i s_k (alpha = c0 + Re sum z_k e^{2 pi i k tau}), k = 1..n."""
     c = np.asarray(coefficients, dtype=float)

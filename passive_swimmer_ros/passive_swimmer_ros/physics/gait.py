@@ -5,10 +5,13 @@ prescribed series for the other joints (fully actuated) or their passive respons
 nonlinear limit cycle (default) or the linear transfer-matrix prediction.  All integrals are over
 one period on n equally spaced phases (spectral accuracy for these smooth periodic integrands).
 
-Names of the reported speeds (issue 10): ``forward_speed`` = g_x / T, signed, along the x axis of
-the reporting frame at drive phase 0 (the paper's objective); ``net_speed`` = |(g_x, g_y)| / T, the
-net translation per cycle whatever its direction; ``speed`` is an alias of ``net_speed`` kept for
-existing callers.  Every result names its ``frame``.
+Names of the reported speeds (issue 10; SPEC section 1): ``forward_speed`` = |g_x| / T, along the
+x axis of the reporting frame at drive phase 0, in the direction the swimmer travels (``direction``
+gives the sign of g_x): the paper's objective g_x / T; ``net_speed`` = |(g_x, g_y)| / T, the net
+translation per cycle whatever its direction (the same in every body frame when the net rotation
+is zero); ``speed`` is SPEC's name for the net speed.  The optimizers start their optimal gaits at
+the phase where the net translation lies along x (travel_aligned_phase), so there the two agree.
+Efficiency = |g_x| / E.  Every result names its ``frame``.
 """
 from __future__ import annotations
 
@@ -20,7 +23,7 @@ from . import fourier
 from .drives import check_period, check_waypoints, coefficients_by_joint, drive_matrix
 from .frames import DEFAULT_FRAME, make_frame
 from .passive import TransferMatrix, assemble, passive_cycle_from_drives
-from .reconstruction import conjugate, net_displacement
+from .reconstruction import conjugate, net_displacement, se2_compose, se2_inverse, trajectory
 
 DEFAULT_WAYPOINTS = 128
 
@@ -78,13 +81,15 @@ class GaitEvaluation:
 
     @property
     def speed(self) -> float:
-        """Alias of net_speed (|g_xy| / T), kept for existing callers."""
+        """SPEC's ``speed``: |net translation| / T (= net_speed)."""
         return self.net_speed
 
     @property
     def forward_speed(self) -> float:
-        """g_x / T, signed: along the reporting frame's x axis at drive phase 0 (the paper's objective)."""
-        return float(self.displacement[0] / self.period)
+        """|g_x| / T: along the reporting frame's x axis at drive phase 0, the way the swimmer travels
+        (the paper's objective; the sign of g_x is ``direction``).
+        """
+        return float(abs(self.displacement[0]) / self.period)
 
     @property
     def average_power(self) -> float:
@@ -283,3 +288,47 @@ def evaluate_gait(swimmer, alpha1_coefficients, period, alpha2_coefficients=None
         for j in [k for k in prescribed if int(k) - 1 in swimmer.driven_joints]:
             drives[j] = prescribed.pop(j)
     return evaluate_chain(swimmer, drives, T, prescribed, frame, waypoints, linear, check_period_range=False)
+
+
+def start_phase_displacements(ev: GaitEvaluation) -> np.ndarray:
+    """Net displacement per cycle in ``ev.frame`` of the same gait started at each sample phase tau_j: (n, 3).
+
+    Starting the cycle later only moves the body frame it is reported in: with H_j the frame's pose
+    at tau_j (middle-link poses along the cycle composed with the frame offset beta(r_j)), the
+    displacement is H_j^-1 g_middle H_j.  Row 0 is ``ev.displacement``.
+    """
+    sw = ev.swimmer
+    xi = -np.einsum('nij,nj->ni', sw.connection(ev.r), ev.r_dot * ev.period)
+    beta, _ = make_frame(sw, ev.frame).offset(ev.r)
+    H = se2_compose(trajectory(xi), beta)
+    return se2_compose(se2_inverse(H), se2_compose(net_displacement(xi), H))
+
+
+def travel_aligned_phase(ev: GaitEvaluation) -> float:
+    """Start phase delta in [0, 1) of the same gait whose net translation lies along the frame's x axis.
+
+    The paper's objective g_x / T depends on where the cycle starts (the body frame at phase 0
+    turns with the shape); the net translation |g_xy| does not (zero net rotation).  This is the
+    start phase nearest to 0 with g_y = 0 and g_x keeping its sign, so that forward and net speed
+    coincide; where no start phase reaches g_y = 0, the one with the largest |g_x|.
+    """
+    G = start_phase_displacements(ev)
+    n = len(G)
+    gy, gx = G[:, 1], G[:, 0] * ev.direction
+    order = (n - 1) // 2
+    cy = fourier.fit(gy, order)
+    cross = np.flatnonzero((np.sign(gy) != np.sign(np.roll(gy, -1))) & (gx > 0))
+    if cross.size == 0:
+        return float(np.argmax(gx)) / n
+    roots = []
+    for j in cross:
+        a, b = j / n, (j + 1) / n
+        for _ in range(60):    # bisection on the trigonometric interpolant (smooth, periodic)
+            m = 0.5 * (a + b)
+            if np.sign(fourier.evaluate_at(cy, m)[0]) == np.sign(gy[j]):
+                a = m
+            else:
+                b = m
+        roots.append(0.5 * (a + b) % 1.0)
+    roots = np.asarray(roots)
+    return float(roots[np.argmin(np.minimum(roots, 1.0 - roots))])

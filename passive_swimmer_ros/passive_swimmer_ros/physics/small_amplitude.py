@@ -52,7 +52,9 @@ class SmallAmplitudePrediction:
                 'alpha2_coefficients': self.alpha2_coefficients.tolist(),
                 'signed_area': self.signed_area, 'ccf_at_origin': self.ccf_at_origin.tolist(),
                 'displacement': self.displacement.tolist(),
-                'forward_speed': float(self.displacement[0] / self.period)}
+                'direction': 1 if self.displacement[0] >= 0 else -1,
+                'forward_speed': float(abs(self.displacement[0]) / self.period),
+                'net_speed': float(np.hypot(*self.displacement[:2]) / self.period)}
 
 
 def small_amplitude_prediction(swimmer, alpha1_coefficients, period, frame=DEFAULT_FRAME) -> SmallAmplitudePrediction:
