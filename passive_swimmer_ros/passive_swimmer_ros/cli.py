@@ -487,7 +487,8 @@ def cmd_optimize(args):
                             'energy', 'average_power', 'efficiency', 'path_length', 'lighthill_efficiency',
                             'max_abs_alpha', 'max_abs_torque', 'iterations', 'evaluations', 'wall_time',
                             'displacement_per_path_length', 'g_x', 's', 'power', 'speed_at_power',
-                            'stopping_criterion', 'efficiency_supremum', 'attained_by'])
+                            'stopping_criterion', 'period_lower_bound', 'period_at_lower_bound', 'speed_supremum',
+                            'efficiency_supremum', 'attained_by'])
     if not res.success:
         print(f'{args.prog}: error: no optimum: {" ".join(str(res.message).split())}', file=sys.stderr)
         return EXIT_FAILURE
@@ -569,11 +570,13 @@ def build_parser():
 
     from .analysis import animation
     from .analysis import cli as analysis_cli
+    from .analysis import order_convergence
     from .bag import cli as bag_cli
     from .design import cli as design_cli
     from .optimize import pareto
     from .sim import cli as sim_cli
-    for module in (analysis_cli, bag_cli, animation, design_cli, pareto, sim_cli):   # each adds its subcommands
+    # each adds its subcommands
+    for module in (analysis_cli, bag_cli, animation, design_cli, order_convergence, pareto, sim_cli):
         module.register(sub)
     return p
 

@@ -379,6 +379,10 @@ def optimize_passive(swimmer, objective='speed', fourier_order=4, joint_limit=2.
     c, T = problem.unpack(best)
     drives, ev = travel_aligned(swimmer, _drive_dict(swimmer, c), T, frame=frame, waypoints=max(128, waypoints))
     extra = {'corner_period': Tc, 'period_over_corner_period': T / Tc}
+    limit = None
+    if objective == 'speed':
+        extra.update(_fast_limit(swimmer, drives, T, lower, frame, max(128, waypoints), ev))
+        limit = extra.get('speed_supremum')
     if objective == 'efficiency':
         ev2 = evaluate_gait(swimmer, drives, 2 * T, frame=frame, waypoints=max(128, waypoints))
         extra['efficiency_gain_at_double_period'] = ev2.efficiency / ev.efficiency - 1
@@ -393,8 +397,12 @@ def optimize_passive(swimmer, objective='speed', fourier_order=4, joint_limit=2.
     figure = ev.speed if objective == 'speed' else ev.efficiency
     unit = 'body lengths/s' if objective == 'speed' else 'per energy unit'
     what = 'optimum' if converged else f'best gait (NOT converged: stopped at max_iterations {max_iterations})'
+    if limit is not None:
+        what = 'best gait at the shortest allowed period (a limit, not an optimum)'
     msg = (f'{swimmer.name} passive {objective} {what}: {objective} {figure:.6g} {unit}, period {T:.4g} s, '
            f'max |alpha| {ev.max_abs_alpha.max():.3f} rad, {iters} iterations, {wall:.2f} s')
+    if limit is not None:
+        msg += f'; speed still rises as T -> 0, towards {limit:.6g} (power grows like 1/T^2)'
     return OptimizationResult(True, msg, objective, alpha1_coefficients=ev.alpha1_coefficients,
                               alpha2_coefficients=ev.alpha2_coefficients,
                               period=T, evaluation=ev, iterations=iters, evaluations=problem.evaluations,
@@ -417,6 +425,35 @@ def travel_aligned(swimmer, drives, period, prescribed=None, frame=DEFAULT_FRAME
     if prescribed:
         prescribed = {j: fourier.time_shift(c, delta) for j, c in prescribed.items()}
     return drives, evaluate_gait(swimmer, drives, period, prescribed, frame=frame, waypoints=waypoints)
+
+
+FAST_LIMIT_HALVINGS = 5     # periods T/2 .. T/32 probed when the speed optimum sits at the period bound
+
+
+def _fast_limit(swimmer, drives, T, log_lower, frame, waypoints, ev) -> dict:
+    """What the speed optimum is when its period sits at the optimizer's lower bound.
+
+    As T -> 0 the springs' share kappa = K T of the passive dynamics vanishes: the passive joints
+    follow the drive through the fluid alone (a rate-independent path of zero area), the
+    displacement per cycle is O(kappa) and the speed g / T tends to a finite limit while the power
+    grows like 1 / T^2.  A speed "optimum" at the bound is then that limit's approach, not an
+    optimum: report the bound, and the speed of the same drive shape at T/2 .. T/32.
+    """
+    out = {'period_lower_bound': float(np.exp(log_lower)),
+           'period_at_lower_bound': bool(np.log(T) <= log_lower + 1e-3)}
+    if not out['period_at_lower_bound']:
+        return out
+    probes = [(T, ev.net_speed)]
+    for Ti in T * 0.5 ** np.arange(1, FAST_LIMIT_HALVINGS + 1):
+        try:
+            probes.append((float(Ti), evaluate_gait(swimmer, drives, Ti, frame=frame, waypoints=waypoints).net_speed))
+        except (LimitCycleError, ValueError, np.linalg.LinAlgError):
+            break
+    out['speed_supremum'] = float(max(v for _, v in probes))
+    out['speed_at_shorter_periods'] = [[float(t), float(v)] for t, v in probes]
+    out['attained_by'] = ('no finite period: the limit T -> 0 of this drive shape (the springs\' share kappa = K T '
+                          'vanishes; speed tends to a finite limit, average power grows like 1/T^2)')
+    return out
 
 
 def _drive_dict(swimmer, c):

@@ -1,0 +1,224 @@
+"""How far from the true optimum is order 4: the passive speed optimum against the drive's Fourier order.
+
+Each order is warm-started from the previous order's optimum (its series padded with zero
+harmonics, which the higher order contains), besides the optimizer's own seeds, so the optimum
+can only rise with the order: a fall would be the optimizer's failure, and is reported as such.
+Where the optimum sits at the optimizer's shortest period, the row says so and carries the
+T -> 0 limit of its drive shape (optimizer._fast_limit): a limit, not an optimum.
+
+Settling: the increments v(n_i) - v(n_{i-1}) of the last three orders give the exponent p of
+v(n) ~ v_inf - C n^-p (exact for a power law) and the extrapolated v_inf; a drive squaring up
+against the joint limit (bang-bang) converges like 1 / n (p ~ 1).
+"""
+from __future__ import annotations
+
+import json
+import os
+import sys
+
+import numpy as np
+
+from ..optimize.optimizer import _seeds, optimize_gait
+from ..physics import fourier, make_swimmer
+
+DEFAULT_ORDERS = (2, 4, 6, 8, 12, 16)
+SWIMMERS = ('purcell', 'tlink')
+
+
+def _pad(c, order):
+    out = np.zeros(2 * order + 1)
+    c = np.asarray(c, float)[:2 * order + 1]
+    out[:c.size] = c
+    return out
+
+
+def power_law_limit(orders, values) -> dict | None:
+    """v_inf and p of v(n) = v_inf - C n^-p through the last three (order, value) points.
+
+    None if the increments do not shrink (not settling).
+    """
+    if len(orders) < 3:
+        return None
+    (n0, n1, n2), (v0, v1, v2) = orders[-3:], values[-3:]
+    d1, d2 = v1 - v0, v2 - v1
+    if not (d1 > 0 and 0 < d2 < d1):
+        return None
+    # d2 / d1 = (n1^-p - n2^-p) / (n0^-p - n1^-p): monotone in p, solve by bisection
+
+    def ratio(p):
+        return (n1 ** -p - n2 ** -p) / (n0 ** -p - n1 ** -p)
+    lo, hi = 1e-3, 20.0
+    target = d2 / d1
+    if not (min(ratio(lo), ratio(hi)) <= target <= max(ratio(lo), ratio(hi))):
+        return None
+    for _ in range(100):
+        mid = 0.5 * (lo + hi)
+        if (ratio(mid) - target) * (ratio(lo) - target) > 0:
+            lo = mid
+        else:
+            hi = mid
+    p = 0.5 * (lo + hi)
+    C = d2 / (n1 ** -p - n2 ** -p)
+    return {'limit': float(v2 + C * n2 ** -p), 'exponent': float(p), 'from_orders': [int(n0), int(n1), int(n2)]}
+
+
+def order_convergence(kind, orders=DEFAULT_ORDERS, joint_limit=2.0, stiffness=None, waypoints=100,
+                      max_iterations=300, progress=None) -> dict:
+    """Rows (one per order) of the passive speed optimum of swimmer `kind`, plus the settling estimate."""
+    sw = make_swimmer(kind) if stiffness is None else make_swimmer(kind, stiffness=stiffness)
+    rows, prev = [], None
+    for n in sorted(int(o) for o in orders):
+        seeds = _seeds(sw, n, joint_limit, 'speed')
+        if prev is not None:
+            seeds = [(_pad(prev.alpha1_coefficients, n), prev.period)] + list(seeds)
+        res = optimize_gait(sw, 'speed', fourier_order=n, joint_limit=joint_limit, waypoints=max(waypoints, 4 * n + 8),
+                            max_iterations=max_iterations, seeds=seeds)
+        row = {'swimmer': kind, 'order': n, 'success': bool(res.success), 'message': res.message}
+        if res.success:
+            ev = res.evaluation
+            ex = res.extra or {}
+            row.update({'forward_speed': ev.forward_speed, 'net_speed': ev.net_speed, 'frame': ev.frame,
+                        'period': res.period, 'period_at_lower_bound': bool(ex.get('period_at_lower_bound')),
+                        'speed_supremum': ex.get('speed_supremum'), 'converged': bool(res.converged),
+                        'max_abs_alpha': ev.max_abs_alpha.tolist(),
+                        'alpha1_coefficients': np.asarray(res.alpha1_coefficients).tolist(),
+                        'wall_time': res.wall_time, 'iterations': res.iterations})
+            if prev is not None and ev.net_speed < prev.evaluation.net_speed * (1 - 1e-6):
+                row['warning'] = 'below the previous order although warm-started from it: optimizer failure'
+            prev = res
+        rows.append(row)
+        if progress is not None:
+            progress(f"{kind} order {n}: " + (f"speed {row['net_speed']:.6g} BL/s at T = {row['period']:.4g} s"
+                                              + (' (period at the lower bound)' if row['period_at_lower_bound'] else '')
+                                              if res.success else res.message))
+    ok = [r for r in rows if r['success']]
+    bound = [i for i, r in enumerate(ok) if r['period_at_lower_bound']]
+    tail = ok[bound[-1] + 1:] if bound else ok      # the orders past the last one at the period bound
+    settle = power_law_limit([r['order'] for r in tail], [r['net_speed'] for r in tail])
+    return {'swimmer': kind, 'stiffness': sw.stiffness, 'joint_limit': joint_limit, 'rows': rows,
+            'settling': settle,
+            'at_period_bound_from_order': next((r['order'] for r in ok if r['period_at_lower_bound']), None)}
+
+
+def plot_convergence(results, path, dpi=130):
+    """PNG: optimum speed against order (left), the optimal drives alpha1(tau) per order (one panel per swimmer)."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    names = {'purcell': 'Purcell', 'tlink': 'T-link'}
+    fig, axes = plt.subplots(1, 1 + len(results), figsize=(4.6 * (1 + len(results)), 3.9))
+    ax = axes[0]
+    for d, color in zip(results, ('#1f77b4', '#d62728')):
+        ok = [r for r in d['rows'] if r['success']]
+        n = [r['order'] for r in ok]
+        v = [r['net_speed'] for r in ok]
+        ax.plot(n, v, 'o-', color=color, label=names.get(d['swimmer'], d['swimmer']))
+        bound = [(r['order'], r['net_speed']) for r in ok if r['period_at_lower_bound']]
+        if bound:
+            ax.plot(*zip(*bound), 's', ms=10, mfc='none', mec=color,
+                    label='period at the lower bound (T $\\to$ 0 limit)')
+        if d.get('settling'):
+            s = d['settling']
+            ax.axhline(s['limit'], color=color, ls=':', lw=0.9,
+                       label=f"extrapolated {s['limit']:.4g} (p = {s['exponent']:.2g})")
+    ax.set_xlabel('Fourier order of the drive')
+    ax.set_ylabel('passive speed optimum |g|/T [BL/s]')
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    tau = np.linspace(0, 1, 400)
+    for ax, d in zip(axes[1:], results):
+        ok = [r for r in d['rows'] if r['success']]
+        cmap = plt.get_cmap('viridis')
+        for i, r in enumerate(ok):
+            a, _ = fourier.evaluate_at(np.asarray(r['alpha1_coefficients']), tau)
+            ax.plot(tau, a, color=cmap(i / max(len(ok) - 1, 1)), lw=1.2, label=f"order {r['order']}")
+        ax.axhline(d['joint_limit'], color='k', lw=0.6, ls='--')
+        ax.axhline(-d['joint_limit'], color='k', lw=0.6, ls='--')
+        ax.set_title(f"{names.get(d['swimmer'], d['swimmer'])}: optimal drive $\\alpha_1$ (start: travel along x)",
+                     fontsize=9)
+        ax.set_xlabel('phase t / T')
+        ax.set_ylabel('$\\alpha_1$ [rad]')
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path
+
+
+def _cmd(args):
+    from ..cli_contract import Failure
+    kinds = SWIMMERS if args.swimmer == 'both' else (args.swimmer,)
+    orders = tuple(args.orders)
+    say = None if args.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
+    out = [order_convergence(k, orders, joint_limit=args.joint_limit, stiffness=args.stiffness, progress=say)
+           for k in kinds]
+    failed = [f"{d['swimmer']} order {r['order']}" for d in out for r in d['rows'] if not r['success']]
+    if args.jsonl:
+        os.makedirs(os.path.dirname(os.path.abspath(args.jsonl)), exist_ok=True)
+        with open(args.jsonl, 'w') as f:
+            for d in out:
+                for r in d['rows']:
+                    f.write(json.dumps(r) + '\n')
+    if args.png:
+        plot_convergence(out, args.png)
+    if args.json:
+        print(json.dumps(out[0] if len(out) == 1 else {'swimmers': out}, indent=2))
+    else:
+        for d in out:
+            print(f"{d['swimmer']}: order  speed [BL/s]  period [s]")
+            for r in d['rows']:
+                print(f"  {r['order']:>5}  " + (f"{r['net_speed']:.6g}  {r['period']:.4g}"
+                                                + ('  (period at the lower bound: T -> 0 limit '
+                                                   f"{r['speed_supremum']:.6g})" if r['period_at_lower_bound'] else '')
+                                                if r['success'] else r['message']))
+            s = d['settling']
+            print('  settling: ' + (f"extrapolated {s['limit']:.6g} (exponent {s['exponent']:.3g}, orders "
+                                   f"{s['from_orders']})" if s else 'no estimate (increments not shrinking, or the '
+                                                                   'period at its bound)'))
+    if failed:
+        raise Failure('optimization failed at ' + ', '.join(failed))
+    return 0
+
+
+def _orders(text):
+    from .. import parameters as P
+    try:
+        vals = [int(v) for v in str(text).split(',') if v.strip()]
+    except ValueError:
+        raise ValueError(f'orders must be comma-separated integers (got {text!r})') from None
+    if not vals or any(not (1 <= v <= P.MAX_FOURIER_ORDER) for v in vals):
+        raise ValueError(f'orders must be in 1..{P.MAX_FOURIER_ORDER} (got {text!r})')
+    if len(set(vals)) != len(vals):
+        raise ValueError(f'orders must not repeat (got {text!r})')
+    return vals
+
+
+def register(subparsers):
+    """Add `convergence` to the package CLI (bounds and defaults from parameters.py)."""
+    import argparse
+
+    from .. import parameters as P
+    from ..cli_contract import add_command, image_path
+
+    def orders(text):
+        try:
+            return _orders(text)
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+    p = add_command(subparsers, 'convergence', _cmd,
+                    help='passive speed optimum against the Fourier order of the drive',
+                    description='One passive speed optimization per Fourier order (each warm-started from the '
+                                'previous order), with the settling estimate and the T -> 0 limit where the '
+                                'period sits at its bound.')
+    P.add_argument(p, P.ParamSpec('swimmer', 'both', 'Swimmer(s).', 'string', choices=SWIMMERS + ('both',)))
+    p.add_argument('--orders', type=orders, default=list(DEFAULT_ORDERS), metavar='N,N,...',
+                   help=f"Fourier orders (default {','.join(map(str, DEFAULT_ORDERS))}; each 1..{P.MAX_FOURIER_ORDER})")
+    P.add_argument(p, P.find(P.MODEL_PARAMS, 'stiffness'))
+    P.add_argument(p, P.find(P.OPTIMIZER_PARAMS, 'joint_limit'))
+    p.add_argument('--png', type=image_path, metavar='FILE', help='write the figure here')
+    p.add_argument('--jsonl', metavar='FILE', help='write one JSON row per swimmer and order here')
+    p.add_argument('--quiet', action='store_true', help='no progress on stderr')
+    p.add_argument('--json', action='store_true', help='machine-readable output')
+    return subparsers
