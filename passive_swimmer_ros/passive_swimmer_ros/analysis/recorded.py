@@ -50,7 +50,7 @@ from passive_swimmer_ros.physics import fourier
 JOINT_STATE_TYPE = 'sensor_msgs/msg/JointState'
 POSE_TYPE = 'geometry_msgs/msg/PoseStamped'
 SUMMARY_TYPE = 'diagnostic_msgs/msg/DiagnosticStatus'
-COMPARED_KEYS = ('speed', 'energy', 'average_power', 'efficiency')
+COMPARED_KEYS = ('forward_speed', 'net_speed', 'speed', 'energy', 'average_power', 'efficiency')
 
 
 class RecordedSwimError(ValueError):
@@ -99,7 +99,8 @@ class SwimAnalysis:
 
         The optimizer reports speed and efficiency in its own frame (``frame``); its
         ``displacement_middle`` gives them in the middle-link frame, which the recorded pose
-        is: g = displacement_middle, speed = |(g_x, g_y)| / T, efficiency = |g_x| / E.
+        is: g = displacement_middle, net speed (SPEC's speed) = |(g_x, g_y)| / T, forward speed =
+        |g_x| / T, efficiency = |g_x| / E.
         Energy and average power do not depend on the frame.
         """
         out = {k: float(v) for k, v in self.summary.items()
@@ -107,7 +108,8 @@ class SwimAnalysis:
         g = self.summary.get('displacement_middle')
         period, energy = self.summary.get('period'), self.summary.get('energy')
         if isinstance(g, np.ndarray) and g.shape == (3,) and isinstance(period, (int, float)) and period > 0:
-            out['speed'] = float(math.hypot(g[0], g[1]) / period)
+            out['speed'] = out['net_speed'] = float(math.hypot(g[0], g[1]) / period)
+            out['forward_speed'] = float(abs(g[0]) / period)
             if isinstance(energy, (int, float)) and energy > 0:
                 out['efficiency'] = float(abs(g[0]) / energy)
         return out
@@ -140,7 +142,8 @@ class SwimAnalysis:
 # ---------------------------------------------------------------------------------- topics
 def _cycle_dict(c: CycleFigures) -> dict[str, Any]:
     return {'index': c.index, 't_start': c.t_start, 't_end': c.t_end, 'displacement': list(c.displacement),
-            'speed': c.speed, 'energy': c.energy, 'average_power': c.average_power, 'efficiency': c.efficiency}
+            'forward_speed': c.forward_speed, 'net_speed': c.net_speed, 'speed': c.speed, 'energy': c.energy,
+            'average_power': c.average_power, 'efficiency': c.efficiency}
 
 
 def _pick_topic(reader: BagReader, suffix: str, type_name: str, explicit: str | None,
@@ -457,19 +460,23 @@ def format_report(result: SwimAnalysis) -> str:
              f'cycles analysed: {len(result.cycles)} (skipped the first {result.skipped_cycles})',
              '',
              f'{"cycle":>5} {"t0 [s]":>10} {"g_x [L]":>11} {"g_y [L]":>11} {"g_th [rad]":>11} '
-             f'{"speed [L/s]":>12} {"energy":>11} {"power":>11} {"efficiency":>11}']
+             f'{"fwd |g_x|/T":>12} {"net |g|/T":>12} {"energy":>11} {"power":>11} {"efficiency":>11}']
     for c in result.cycles:
         gx, gy, gt = c.displacement
         lines.append(f'{c.index:>5} {c.t_start - t_ref:>10.4f} {gx:>11.4e} {gy:>11.4e} {gt:>11.4e} '
-                     f'{c.speed:>12.5e} {c.energy:>11.5e} {c.average_power:>11.5e} {c.efficiency:>11.5e}')
+                     f'{c.forward_speed:>12.5e} {c.net_speed:>12.5e} {c.energy:>11.5e} {c.average_power:>11.5e} '
+                     f'{c.efficiency:>11.5e}')
     mean, spread = result.mean, result.spread
     lines.append(f'{"mean":>5} {"":>10} {mean["displacement"][0]:>11.4e} {mean["displacement"][1]:>11.4e} '
-                 f'{mean["displacement"][2]:>11.4e} {mean["speed"]:>12.5e} {mean["energy"]:>11.5e} '
+                 f'{mean["displacement"][2]:>11.4e} {mean["forward_speed"]:>12.5e} {mean["net_speed"]:>12.5e} '
+                 f'{mean["energy"]:>11.5e} '
                  f'{mean["average_power"]:>11.5e} {mean["efficiency"]:>11.5e}')
     if spread:
-        lines.append(f'{"std":>5} {"":>10} {"":>11} {"":>11} {"":>11} {spread["speed"]:>12.2e} '
+        lines.append(f'{"std":>5} {"":>10} {"":>11} {"":>11} {"":>11} {spread["forward_speed"]:>12.2e} '
+                     f'{spread["net_speed"]:>12.2e} '
                      f'{spread["energy"]:>11.2e} {spread["average_power"]:>11.2e} {spread["efficiency"]:>11.2e}')
-    lines.append('units: L = body length, energy c L^3/s, power c L^3/s^2, efficiency L per c L^3/s; '
+    lines.append('displacement in the middle-link frame at each cycle start (the recorded pose); '
+                 'units: L = body length, energy c L^3/s, power c L^3/s^2, efficiency L per c L^3/s; '
                  + ('t0 after the first joint state' if t_ref else 't0 = header stamp'))
     comparison = result.comparison
     if comparison:

@@ -48,7 +48,7 @@ def speed_rows(t):
     for r in t['rows']:
         rows.append([r['power_factor'], r['power'], r.get('passive'), r['fully_actuated_passive_path'],
                      r['fully_actuated_optimal'], r.get('fully_actuated_over_passive'), r.get('passive_note', '')])
-    return (['P / P_passive', 'P', 'passive speed', 'fully actuated, passive path', 'fully actuated optimum',
+    return (['P / P_passive', 'P', 'passive net speed |g|/T', 'fully actuated, passive path', 'fully actuated optimum',
              'FA opt / passive', 'passive note'], rows)
 
 

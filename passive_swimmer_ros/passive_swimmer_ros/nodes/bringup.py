@@ -379,7 +379,8 @@ class Bringup:
         optimizer = dict(opt)
         simulated = {k: sim.get(k) for k in SIMULATOR_STATUS_KEYS if k in SUMMARY_SIMULATION_KEYS}
         simulated['cycles'] = int(_num(sim.get('cycles_completed'), 0))
-        for k in ('mean_speed', 'mean_average_power', 'mean_efficiency', 'predicted_speed',
+        for k in ('mean_speed', 'mean_forward_speed', 'mean_net_speed', 'mean_average_power', 'mean_efficiency',
+                  'predicted_speed', 'predicted_forward_speed', 'predicted_net_speed',
                   'predicted_average_power', 'predicted_efficiency', 'speed_error_percent',
                   'achieved_real_time_factor'):
             simulated[k] = _num(sim.get(k))
@@ -435,7 +436,9 @@ def print_table(s: dict):
     cyc = m.get('mean_over_cycles') or []
     label = f'simulated (cycles {cyc[0]}-{cyc[-1]})' if len(cyc) > 1 else 'simulated'
     print(f"  {'':22s}{'predicted':>14s}  {label:>24s}  {'difference':>10s}")
-    rows = (('speed [L/s]', 'speed', 'mean_speed'), ('average power', 'average_power', 'mean_average_power'),
+    rows = (('forward speed |g_x|/T', 'forward_speed', 'mean_forward_speed'),
+            ('net speed |g|/T [L/s]', 'speed', 'mean_speed'),
+            ('average power', 'average_power', 'mean_average_power'),
             ('efficiency g_x/E', 'efficiency', 'mean_efficiency'))
     for name, pk, sk in rows:
         pred = m.get('predicted_' + pk) if fa else o.get(pk, m.get('predicted_' + pk))
