@@ -143,11 +143,14 @@ def test_cli_refuses_bad_arguments_in_one_line(tmp_path, capsys):
     assert main(['animate', '--out', str(tmp_path / 'a.gif')]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and 'either --bag DIR or --objective' in err[0]
-    assert main(['animate', '--bag', str(tmp_path / 'none'), '--out', str(tmp_path / 'a.gif')]) == 1
+    assert main(['animate', '--bag', str(tmp_path / 'none'), '--out', str(tmp_path / 'a.gif')]) == 2   # bad input
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and 'no such bag' in err[0]
     assert main(['animate', '--objective', 'speed', '--swimmer', 'eel', '--out', str(tmp_path / 'a.gif')]) == 2
-    assert 'swimmer must be one of purcell, tlink' in capsys.readouterr().err
+    assert 'swimmer must be purcell, tlink, a preset' in capsys.readouterr().err
+    assert main(['animate', '--objective', 'speed', '--swimmer', 'four_link_j1', '--stiffness', '0.1', '--out',
+                 str(tmp_path / 'a.gif')]) == 2
+    assert 'sets its own' in capsys.readouterr().err
     proc = subprocess.run([sys.executable, '-m', 'passive_swimmer_ros.analysis.animation', 'animate', '--fps', '0',
                            '--out', 'x.gif'], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2 and proc.stderr.count('\n') == 1 and 'must be > 0' in proc.stderr

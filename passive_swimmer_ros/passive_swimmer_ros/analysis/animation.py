@@ -344,15 +344,24 @@ def _checked(name, value):
     return v
 
 
+def _animation_swimmer(name, stiffness):
+    """purcell | tlink (with --stiffness), or any preset / definition file (which sets its own joints)."""
+    from ..physics import make_swimmer, resolve_swimmer
+    if name in ('purcell', 'tlink'):
+        k = _SPECS['stiffness'].default if stiffness is None else stiffness
+        return make_swimmer(name, stiffness=_checked('stiffness', k))
+    if stiffness is not None:
+        raise ValueError(f'--stiffness applies to purcell and tlink; the swimmer definition {name!r} sets its own')
+    return resolve_swimmer(name)
+
+
 def cmd_animate(args) -> int:
-    from ..physics import make_swimmer
     say = (lambda m: None) if args.quiet else (lambda m: print(f'[animate] {m}', file=sys.stderr, flush=True))
     if (args.bag is None) == (args.objective is None):
         raise ValueError('give either --bag DIR or --objective speed|efficiency|fully-actuated')
     swimmer = None
     if args.swimmer is not None or args.objective is not None:
-        swimmer = make_swimmer(_checked('swimmer', args.swimmer or 'purcell'),
-                               stiffness=_checked('stiffness', args.stiffness))
+        swimmer = _animation_swimmer(args.swimmer or 'purcell', args.stiffness)
     t0 = time.perf_counter()
     if args.bag is not None:
         motion = motion_from_bag(args.bag, swimmer, fps=args.fps, speedup=args.speedup, start=args.start,
@@ -376,23 +385,6 @@ def cmd_media(args) -> int:
     return 0
 
 
-def _guard(name, fn):
-    def run(args):
-        try:
-            return int(fn(args) or 0)
-        except ValueError as exc:
-            print(f'passive-swimmer {name}: error: {" ".join(str(exc).split())}', file=sys.stderr)
-            return 2
-        except KeyboardInterrupt:
-            print(f'passive-swimmer {name}: interrupted', file=sys.stderr)
-            return 130
-        except Exception as exc:  # noqa: BLE001 - the CLI contract: one line, never a traceback
-            print(f'passive-swimmer {name}: failed: {type(exc).__name__}: {" ".join(str(exc).split())}',
-                  file=sys.stderr)
-            return 1
-    return run
-
-
 def _positive(kind):
     def parse(text):
         try:
@@ -407,15 +399,18 @@ def _positive(kind):
 
 def register(subparsers):
     """Add `animate` and `media` to the package CLI's subparsers."""
-    p = subparsers.add_parser('animate', help='animated GIF of the swimmer swimming (from a bag or an optimum)',
-                              description='Links, the trail of the body frame and an inset of the gait in shape '
-                                          'space, from a recorded bag (--bag) or from an optimal gait computed '
-                                          'on the fly (--objective).')
+    from ..cli_contract import add_command
+    p = add_command(subparsers, 'animate', cmd_animate,
+                    help='animated GIF of the swimmer swimming (from a bag or an optimum)',
+                    description='Links, the trail of the body frame and an inset of the gait in shape space, from a '
+                                'recorded bag (--bag) or from an optimal gait computed on the fly (--objective).')
     src = p.add_argument_group('source')
     src.add_argument('--bag', metavar='DIR', help='bag directory or .mcap file (joint_states and pose)')
     src.add_argument('--objective', choices=('speed', 'efficiency', 'fully-actuated'), help='optimize this gait')
-    src.add_argument('--swimmer', help='purcell | tlink (default purcell; for a bag: the one in its summary)')
-    src.add_argument('--stiffness', type=float, default=_SPECS['stiffness'].default)
+    src.add_argument('--swimmer', help='purcell | tlink | PRESET | PATH.yaml (default purcell; for a bag: the one '
+                                       'in its summary)')
+    src.add_argument('--stiffness', type=float, help=f"passive joint of purcell / tlink (default "
+                                                     f"{_SPECS['stiffness'].default:g})")
     src.add_argument('--fourier-order', type=int, default=_SPECS['fourier_order'].default)
     src.add_argument('--joint-limit', type=float, default=_SPECS['joint_limit'].default)
     src.add_argument('--cycles', type=_positive(float), default=4.0, help='cycles shown (optimum; default 4)')
@@ -428,31 +423,20 @@ def register(subparsers):
     p.add_argument('--fps', type=_positive(float), default=20.0)
     p.add_argument('--dpi', type=_positive(int), default=80)
     p.add_argument('--quiet', action='store_true', help='no progress on stderr')
-    p.set_defaults(func=_guard('animate', cmd_animate))
-    m = subparsers.add_parser('media', help="regenerate the README's animation and CCF figure (docs/media)",
-                              description='Writes OUT/swim.gif (the speed-optimal gait swimming) and OUT/ccf.png '
-                                          '(the CCF map with the optimal gaits).')
+    m = add_command(subparsers, 'media', cmd_media,
+                    help="regenerate the README's animation and CCF figure (docs/media)",
+                    description='Writes OUT/swim.gif (the speed-optimal gait swimming) and OUT/ccf.png '
+                                '(the CCF map with the optimal gaits).')
     m.add_argument('--out', default=os.path.join('docs', 'media'), metavar='DIR', help='(default docs/media)')
     m.add_argument('--swimmer', default='purcell')
     m.add_argument('--dpi', type=_positive(int), default=80, help='GIF resolution (default 80)')
-    m.set_defaults(func=_guard('media', cmd_media))
     return subparsers
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):   # one line, exit code 2
-        self.exit(2, f'{self.prog}: error: {message}\n')
-
-
 def main(argv=None) -> int:
-    """`python -m passive_swimmer_ros.analysis.animation animate|media ...` (until cli.py registers it)."""
-    parser = _Parser(prog='passive-swimmer')
-    register(parser.add_subparsers(dest='command', parser_class=_Parser))
-    args = parser.parse_args(argv)
-    if not getattr(args, 'func', None):
-        parser.print_help()
-        return 2
-    return args.func(args)
+    """`python -m passive_swimmer_ros.analysis.animation animate|media ...`: the package CLI."""
+    from ..cli import main as cli_main
+    return cli_main(argv)
 
 
 if __name__ == '__main__':
