@@ -377,8 +377,10 @@ def optimize_passive(swimmer, objective='speed', fourier_order=4, joint_limit=2.
                                   iterations=iters, evaluations=problem.evaluations,
                                   wall_time=time.perf_counter() - t0, seeds=len(seeds))
     c, T = problem.unpack(best)
-    drives, ev = travel_aligned(swimmer, _drive_dict(swimmer, c), T, frame=frame, waypoints=max(128, waypoints))
-    extra = {'corner_period': Tc, 'period_over_corner_period': T / Tc}
+    n_eval = max(128, problem.n)
+    drives, ev = travel_aligned(swimmer, _drive_dict(swimmer, c), T, frame=frame, waypoints=n_eval)
+    extra = {'corner_period': Tc, 'period_over_corner_period': T / Tc,
+             **_resolution_check(swimmer, drives, T, None, frame, n_eval, ev, objective)}
     limit = None
     if objective == 'speed':
         extra.update(_fast_limit(swimmer, drives, T, lower, frame, max(128, waypoints), ev))
@@ -403,6 +405,7 @@ def optimize_passive(swimmer, objective='speed', fourier_order=4, joint_limit=2.
            f'max |alpha| {ev.max_abs_alpha.max():.3f} rad, {iters} iterations, {wall:.2f} s')
     if limit is not None:
         msg += f'; speed still rises as T -> 0, towards {limit:.6g} (power grows like 1/T^2)'
+    msg += _resolution_note(extra)
     return OptimizationResult(True, msg, objective, alpha1_coefficients=ev.alpha1_coefficients,
                               alpha2_coefficients=ev.alpha2_coefficients,
                               period=T, evaluation=ev, iterations=iters, evaluations=problem.evaluations,
@@ -454,6 +457,28 @@ def _fast_limit(swimmer, drives, T, log_lower, frame, waypoints, ev) -> dict:
     out['attained_by'] = ('no finite period: the limit T -> 0 of this drive shape (the springs\' share kappa = K T '
                           'vanishes; speed tends to a finite limit, average power grows like 1/T^2)')
     return out
+
+
+RESOLUTION_TOLERANCE = 1e-3   # relative change of the optimum's figure at twice the waypoints that is reported
+
+
+def _resolution_check(swimmer, drives, period, prescribed, frame, waypoints, ev, objective) -> dict:
+    """The optimum's figure re-evaluated on twice the phases (convergence in resolution)."""
+    n2 = min(2 * waypoints, MAX_WAYPOINTS)
+    ev2 = evaluate_gait(swimmer, drives, period, prescribed, frame=frame, waypoints=n2)
+    key = 'efficiency' if objective == 'efficiency' else 'net_speed'
+    a, b = getattr(ev, key), getattr(ev2, key)
+    return {'resolution_check': {'waypoints': int(waypoints), 'doubled_waypoints': int(n2), 'figure': key,
+                                 'relative_change': float(abs(b / a - 1)) if a else float('nan')}}
+
+
+def _resolution_note(extra) -> str:
+    rc = extra.get('resolution_check') or {}
+    change = rc.get('relative_change', 0.0)
+    if not change <= RESOLUTION_TOLERANCE:
+        return (f"; UNDER-RESOLVED: {rc.get('figure')} changes by {100 * change:.3g} % on "
+                f"{rc.get('doubled_waypoints')} phases (raise waypoints)")
+    return ''
 
 
 def _drive_dict(swimmer, c):
@@ -530,7 +555,11 @@ def optimize_fully_actuated(swimmer, fourier_order=4, joint_limit=2.0, frame=DEF
     cr = ev.coefficients
     eta2 = float(o['f'])
     g = o['g']
-    extra = {'displacement_per_path_length': eta2, 'g_x': float(np.hypot(g[0], g[1])),
+    fine = FullyActuatedProblem(swimmer, fourier_order=order, waypoints=min(2 * problem.n, MAX_WAYPOINTS), frame=frame,
+                                joint_limit=joint_limit, zero_net_rotation=zero_net_rotation)
+    extra = {'resolution_check': {'waypoints': problem.n, 'doubled_waypoints': fine.n, 'figure': '|g|/s',
+                                  'relative_change': float(abs(fine.evaluate(best)['f'] / eta2 - 1))},
+             'displacement_per_path_length': eta2, 'g_x': float(np.hypot(g[0], g[1])),
              'net_translation': float(np.hypot(g[0], g[1])), 'g_x_signed': float(g[0]),
              'image_frame': problem.frame.name, 's': float(s),
              'power': P, 'speed_at_power': eta2 * np.sqrt(P),
@@ -543,7 +572,7 @@ def optimize_fully_actuated(swimmer, fourier_order=4, joint_limit=2.0, frame=DEF
     what = 'optimum' if converged else f'best gait (NOT converged: stopped at max_iterations {max_iterations})'
     msg = (f'{swimmer.name} fully actuated {what}: |g|/s {eta2:.6g}, |g| {extra["g_x"]:.4g} (g_x {g[0]:.4g} in '
            f'{problem.frame.name}), s {s:.4g}, speed {eta2 * np.sqrt(P):.4g} at power {P:.3g}; {iters} iterations, '
-           f'{wall:.2f} s')
+           f'{wall:.2f} s' + _resolution_note(extra))
     return OptimizationResult(True, msg, 'fully-actuated', alpha1_coefficients=cr[0],
                               alpha2_coefficients=cr[1] if J > 1 else None,
                               period=T, evaluation=ev, iterations=iters, evaluations=problem.evaluations,

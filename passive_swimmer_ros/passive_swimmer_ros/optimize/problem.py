@@ -73,6 +73,17 @@ def conjugate_with_tangent(g, dg, beta, dbeta):
 CONSTRAINT_OVERSAMPLING = 3
 
 
+WAYPOINTS_PER_HARMONIC = 12
+"""Resolution floor of the optimizers' phases: n >= 12 order + 8 whatever ``waypoints`` asks.  Measured:
+the T-link's order-16 speed "optimum" found on 100 phases swam 0.082 BL/s there and 0.0075 on 200
+or more (the optimizer had exploited the under-resolved limit cycle); orders up to 12 on 100
+phases were within 0.04 % of their converged values."""
+
+
+def minimum_waypoints(order: int) -> int:
+    return WAYPOINTS_PER_HARMONIC * int(order) + 8
+
+
 class GaitProblem:
     """Common sampling and caching for the objectives."""
 
@@ -81,7 +92,7 @@ class GaitProblem:
         self.swimmer = swimmer
         self.zero_net_rotation = bool(zero_net_rotation)
         self.order = int(fourier_order)
-        self.n = int(waypoints)
+        self.n = max(int(waypoints), minimum_waypoints(self.order))
         self.frame = make_frame(swimmer, frame)
         lim = np.broadcast_to(np.asarray(joint_limit, float), (swimmer.joint_count,))
         self.joint_limits = lim.copy()       # per joint (rad)
