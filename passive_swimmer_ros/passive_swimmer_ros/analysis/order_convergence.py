@@ -80,6 +80,7 @@ def order_convergence(kind, orders=DEFAULT_ORDERS, joint_limit=2.0, stiffness=No
             row.update({'forward_speed': ev.forward_speed, 'net_speed': ev.net_speed, 'frame': ev.frame,
                         'period': res.period, 'period_at_lower_bound': bool(ex.get('period_at_lower_bound')),
                         'speed_supremum': ex.get('speed_supremum'), 'converged': bool(res.converged),
+                        'resolution_check': ex.get('resolution_check'),
                         'max_abs_alpha': ev.max_abs_alpha.tolist(),
                         'alpha1_coefficients': np.asarray(res.alpha1_coefficients).tolist(),
                         'wall_time': res.wall_time, 'iterations': res.iterations})
