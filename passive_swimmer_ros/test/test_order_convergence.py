@@ -30,6 +30,7 @@ def test_orders_rise_and_the_warm_start_keeps_them_rising():
     # order 2 cannot make Purcell's interior optimum (it needs the third harmonic): period at the bound
     assert d['rows'][0]['period_at_lower_bound'] and not d['rows'][1]['period_at_lower_bound']
     assert d['at_period_bound_from_order'] == 2
+    assert d['settling'] is None      # one interior pair after the bound row: no three-point estimate
 
 
 def test_speed_at_the_period_bound_is_reported_as_a_limit():
@@ -58,3 +59,15 @@ def test_cli_refuses_bad_orders_and_prints_json(tmp_path):
     d = json.loads(out.stdout)
     assert d['rows'][0]['order'] == 3 and d['rows'][0]['net_speed'] > 0.014
     assert json.loads((tmp_path / 'rows.jsonl').read_text().splitlines()[0])['order'] == 3
+
+
+def test_settling_uses_the_last_orders_of_one_kind():
+    from passive_swimmer_ros.analysis.order_convergence import settling
+    n = [4, 6, 8, 12]
+    rows = [{'success': True, 'order': o, 'period_at_lower_bound': o > 4, 'net_speed': 1.0 - 0.5 / o,
+             'speed_supremum': 2.0 - 1.0 / o ** 2} for o in n]
+    est = settling(rows)
+    assert est['from_orders'] == [6, 8, 12] and 'T -> 0' in est['of']
+    assert est['limit'] == pytest.approx(2.0, rel=1e-9)
+    rows[-1]['period_at_lower_bound'] = False       # a kind change at the end leaves one order: no estimate
+    assert settling(rows) is None

@@ -1,8 +1,9 @@
 """How far from the true optimum is order 4: the passive speed optimum against the drive's Fourier order.
 
 Each order is warm-started from the previous order's optimum (its series padded with zero
-harmonics, which the higher order contains), besides the optimizer's own seeds, so the optimum
-can only rise with the order: a fall would be the optimizer's failure, and is reported as such.
+harmonics, which the higher order contains), besides the optimizer's own seeds, and every order
+uses the same phases (the resolution floor of the highest order), so the optimum can only rise
+with the order: a fall would be the optimizer's failure, and is reported as such.
 Where the optimum sits at the optimizer's shortest period, the row says so and carries the
 T -> 0 limit of its drive shape (optimizer._fast_limit): a limit, not an optimum.
 
@@ -19,6 +20,7 @@ import sys
 import numpy as np
 
 from ..optimize.optimizer import _seeds, optimize_gait
+from ..optimize.problem import minimum_waypoints
 from ..physics import fourier, make_swimmer
 
 DEFAULT_ORDERS = (2, 4, 6, 8, 12, 16)
@@ -67,11 +69,13 @@ def order_convergence(kind, orders=DEFAULT_ORDERS, joint_limit=2.0, stiffness=No
     """Rows (one per order) of the passive speed optimum of swimmer `kind`, plus the settling estimate."""
     sw = make_swimmer(kind) if stiffness is None else make_swimmer(kind, stiffness=stiffness)
     rows, prev = [], None
-    for n in sorted(int(o) for o in orders):
+    orders = sorted(int(o) for o in orders)
+    waypoints = max(int(waypoints), minimum_waypoints(orders[-1]))   # one resolution for every order
+    for n in orders:
         seeds = _seeds(sw, n, joint_limit, 'speed')
         if prev is not None:
             seeds = [(_pad(prev.alpha1_coefficients, n), prev.period)] + list(seeds)
-        res = optimize_gait(sw, 'speed', fourier_order=n, joint_limit=joint_limit, waypoints=max(waypoints, 4 * n + 8),
+        res = optimize_gait(sw, 'speed', fourier_order=n, joint_limit=joint_limit, waypoints=waypoints,
                             max_iterations=max_iterations, seeds=seeds)
         row = {'swimmer': kind, 'order': n, 'success': bool(res.success), 'message': res.message}
         if res.success:
@@ -92,13 +96,32 @@ def order_convergence(kind, orders=DEFAULT_ORDERS, joint_limit=2.0, stiffness=No
             progress(f"{kind} order {n}: " + (f"speed {row['net_speed']:.6g} BL/s at T = {row['period']:.4g} s"
                                               + (' (period at the lower bound)' if row['period_at_lower_bound'] else '')
                                               if res.success else res.message))
-    ok = [r for r in rows if r['success']]
-    bound = [i for i, r in enumerate(ok) if r['period_at_lower_bound']]
-    tail = ok[bound[-1] + 1:] if bound else ok      # the orders past the last one at the period bound
-    settle = power_law_limit([r['order'] for r in tail], [r['net_speed'] for r in tail])
     return {'swimmer': kind, 'stiffness': sw.stiffness, 'joint_limit': joint_limit, 'rows': rows,
-            'settling': settle,
-            'at_period_bound_from_order': next((r['order'] for r in ok if r['period_at_lower_bound']), None)}
+            'settling': settling(rows),
+            'at_period_bound_from_order': next((r['order'] for r in rows
+                                                if r['success'] and r['period_at_lower_bound']), None)}
+
+
+def settling(rows) -> dict | None:
+    """The power-law limit over the last orders of one kind.
+
+    Interior optima (their speed), or optima at the period bound (their T -> 0 limit,
+    speed_supremum); None with fewer than three such orders.
+    """
+    ok = [r for r in rows if r['success']]
+    if not ok:
+        return None
+    kind = ok[-1]['period_at_lower_bound']
+    tail = []
+    for r in reversed(ok):
+        if r['period_at_lower_bound'] != kind:
+            break
+        tail.insert(0, r)
+    key = 'speed_supremum' if kind else 'net_speed'
+    est = power_law_limit([r['order'] for r in tail], [r[key] for r in tail])
+    if est is not None:
+        est['of'] = 'the T -> 0 limit of the speed optimum (period at its bound)' if kind else 'the speed optimum'
+    return est
 
 
 def plot_convergence(results, path, dpi=130):
@@ -175,9 +198,11 @@ def _cmd(args):
                                                    f"{r['speed_supremum']:.6g})" if r['period_at_lower_bound'] else '')
                                                 if r['success'] else r['message']))
             s = d['settling']
-            print('  settling: ' + (f"extrapolated {s['limit']:.6g} (exponent {s['exponent']:.3g}, orders "
-                                   f"{s['from_orders']})" if s else 'no estimate (increments not shrinking, or the '
-                                                                   'period at its bound)'))
+            if s:
+                print(f"  settling: extrapolated {s['limit']:.6g} for {s['of']} (exponent {s['exponent']:.3g}, "
+                      f"orders {s['from_orders']})")
+            else:
+                print('  settling: no estimate (fewer than three orders of one kind, or increments not shrinking)')
     if failed:
         raise Failure('optimization failed at ' + ', '.join(failed))
     return 0
