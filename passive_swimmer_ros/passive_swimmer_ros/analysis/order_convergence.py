@@ -129,6 +129,8 @@ def plot_convergence(results, path, dpi=130):
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
+
+    from ..cli_contract import save_figure
     names = {'purcell': 'Purcell', 'tlink': 'T-link'}
     fig, axes = plt.subplots(1, 1 + len(results), figsize=(4.6 * (1 + len(results)), 3.9))
     ax = axes[0]
@@ -164,11 +166,7 @@ def plot_convergence(results, path, dpi=130):
         ax.set_ylabel('$\\alpha_1$ [rad]')
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, ncol=2)
-    fig.tight_layout()
-    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=dpi)
 
 
 def _cmd(args):

@@ -156,6 +156,8 @@ def plot_fronts(results, path, dpi=130):
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
+
+    from ..cli_contract import save_figure
     names = {'purcell': 'Purcell', 'tlink': 'T-link'}
     fig, axes = plt.subplots(1, len(results), figsize=(5.2 * len(results), 4.2), squeeze=False)
     for ax, d in zip(axes[0], results):
@@ -174,12 +176,7 @@ def plot_fronts(results, path, dpi=130):
         ax.set_title(f"{names.get(d['swimmer'], d['swimmer'])} (k = {d['stiffness']:g}, order {d['fourier_order']})")
         ax.grid(True, which='both', alpha=0.3)
         ax.legend(fontsize=7)
-    fig.tight_layout()
-    import os
-    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=dpi)
 
 
 def _cmd_pareto(args):
