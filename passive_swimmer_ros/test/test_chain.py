@@ -207,3 +207,27 @@ def test_middle_driven_symmetric_chain_swims_sideways_only():
         assert abs(gx) < 1e-12 and abs(gt) < 1e-12
         symmetric = rw['drive'][3] == 0 and rw['drive'][4] == 0
         assert (abs(gy) < 1e-12) if symmetric else (abs(gy) > 1e-5)
+
+
+def test_fast_large_drive_limit_cycle_by_continuation_in_the_drive_size():
+    """A drive Newton cannot start from the linear guess (the speed optimum of a short-tailed Purcell
+    swimmer at the period bound) is solved by continuation in its size, not by ~30 s of shooting;
+    the result maps to itself under one DOP853 period of the exact passive ODE."""
+    from scipy.integrate import solve_ivp
+
+    from passive_swimmer_ros.physics.passive import LimitCycleError, _chain_rhs, linear_passive_samples, passive_cycle
+    sw = make_swimmer('purcell', link_lengths=(0.5, 0.35, 0.15))
+    c = np.array([0.0733, 0.5897, 1.2373, -0.4275, 0.6075, -0.0946, -0.0049, 0.0908, 0.2652])
+    T = 0.01736
+    phi, dphi = fourier.basis(4, 128)
+    kappa = sw.stiffness_vector * T
+    with pytest.raises(LimitCycleError):     # the cold start the continuation rescues
+        passive_cycle(sw, phi @ c[:, None], dphi @ c[:, None], kappa,
+                      guess=linear_passive_samples(sw, phi @ c[:, None], kappa))
+    pc = passive_cycle_from_drives(sw, c, T, 128)
+    assert pc.iterations > 0 and pc.residual < 1e-10
+    fine = passive_cycle_from_drives(sw, c, T, 256)
+    np.testing.assert_allclose(fine.passive[::2], pc.passive, atol=1e-5)    # converging in the phases
+    y0 = fine.passive[0]
+    sol = solve_ivp(_chain_rhs(sw, np.atleast_2d(c), T), (0, T), y0, method='DOP853', rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(sol.y[:, -1], y0, atol=1e-6)

@@ -240,12 +240,18 @@ def passive_cycle(swimmer, drive, drive_prime, kappa, guess=None, tol=1e-12, max
                         jacobian=Jac if keep_jacobian else None, geometry=geo)
 
 
+DRIVE_CONTINUATION = (0.25, 0.5, 0.75)   # fractions of the drive tried before shooting
+
+
 def passive_cycle_from_drives(swimmer, drive_coefficients, period, waypoints=128) -> PassiveCycle:
     """Exact limit cycle of Fourier drives (A, m): harmonic balance, with a shooting fallback.
 
-    If Newton's method from the linear prediction fails (very large or very fast drives), the
-    periodic orbit is found by shooting on the error-controlled DOP853 period map and harmonic
-    balance is restarted from it; if that still fails the shooting orbit itself is returned.
+    If Newton's method from the linear prediction fails (very large or very fast drives), it is
+    continued in the drive's size (1/4, 1/2, 3/4 of the drive, each solution the next guess: the
+    linear guess is good for a small drive); only if that fails too is the periodic orbit found by
+    shooting on the error-controlled DOP853 period map (about 1 s per period map: the continuation
+    turned a 36 s evaluation of a fast, large drive into milliseconds) and harmonic balance
+    restarted from it; if that still fails the shooting orbit itself is returned.
     """
     c = np.atleast_2d(np.asarray(drive_coefficients, float))
     phi, dphi = fourier.basis(fourier.order_of(c[0]), int(waypoints))
@@ -253,6 +259,13 @@ def passive_cycle_from_drives(swimmer, drive_coefficients, period, waypoints=128
     kappa = swimmer.stiffness_vector * float(period)
     try:
         return passive_cycle(swimmer, drive, drive_p, kappa)
+    except LimitCycleError:
+        pass
+    try:
+        guess = None
+        for s in DRIVE_CONTINUATION:
+            guess = passive_cycle(swimmer, s * drive, s * drive_p, kappa, guess=guess).passive
+        return passive_cycle(swimmer, drive, drive_p, kappa, guess=guess)
     except LimitCycleError:
         pass
     rp = chain_shooting_orbit(swimmer, c, float(period), waypoints)
