@@ -39,15 +39,17 @@ def latest(statuses) -> dict:
     return max((values(s) for s in statuses), key=lambda v: int(v['sequence']))
 
 
-def test_cdr_batch_round_trips():
+def test_cdr_layout_rows_deserialize_with_rclpy():
     from rclpy.serialization import deserialize_message
     from sensor_msgs.msg import JointState
 
-    from passive_swimmer_ros.nodes.cdr import CdrBatch, stamp_parts
-    js = JointState(name=['alpha1', 'alpha2'], position=[0.0, 0.0], velocity=[0.0, 0.0], effort=[0.0, 0.0])
+    from passive_swimmer_ros.sim.cdr import CdrLayout, default_message, stamp_parts
+    js = default_message('sensor_msgs/msg/JointState')
+    js.name = ['alpha1', 'alpha2']
+    js.position, js.velocity, js.effort = np.zeros(2), np.zeros(2), np.zeros(2)
     slots = {'sec': ('header.stamp.sec', 'i4'), 'nsec': ('header.stamp.nanosec', 'u4'),
              'p0': ('position[0]', 'f8'), 'p1': ('position[1]', 'f8'), 'e1': ('effort[1]', 'f8')}
-    b = CdrBatch(js, slots)
+    b = CdrLayout('sensor_msgs/msg/JointState', js, slots)
     rng = np.random.default_rng(3)
     sec, nsec = stamp_parts(np.array([0, 1_500_000_000, 12_345_678_901]))
     p0, p1, e1 = rng.normal(size=(3, 3))

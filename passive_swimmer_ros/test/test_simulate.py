@@ -1,4 +1,9 @@
-"""`passive-swimmer simulate`: a swim written straight to a bag without DDS, read back like a recorded one."""
+"""`passive-swimmer simulate`: a swim written straight to a bag without DDS, read back like a recorded one.
+
+Independent facts: the node's own integrator (SwimmerSim, Chebyshev collocation stepped in time)
+at the bag's stamps, the physics' exact limit cycle and displacement (evaluate_gait /
+evaluate_chain: harmonic balance), rclpy's serialization of the same messages, rosbags' reader.
+"""
 from __future__ import annotations
 
 import json
@@ -10,8 +15,28 @@ import pytest
 
 from passive_swimmer_ros.optimize import optimize_gait
 from passive_swimmer_ros.physics import evaluate_gait, make_swimmer
-from passive_swimmer_ros.physics.drive import gait_from_samples
+from passive_swimmer_ros.physics.drive import Drive, gait_from_samples
+from passive_swimmer_ros.physics.reconstruction import se2_compose
+from passive_swimmer_ros.physics.simulation import SwimmerSim
 from passive_swimmer_ros.sim.offline import simulate_to_bag
+from passive_swimmer_ros.sim.trajectory import LimitCycleTrajectory
+
+CYCLES = 8
+
+
+def read_topics(bag, topics):
+    """{topic: [(log time, message), ...]} in the reader's order (rosbags)."""
+    from rosbags.highlevel import AnyReader
+    out = {t: [] for t in topics}
+    with AnyReader([bag]) as reader:
+        conns = [c for c in reader.connections if c.topic in topics]
+        for conn, t, raw in reader.messages(connections=conns):
+            out[conn.topic].append((t, reader.deserialize(raw, conn.msgtype)))
+    return out
+
+
+def stamp_s(msg) -> float:
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
 
 
 @pytest.fixture(scope='module')
@@ -21,14 +46,14 @@ def speed_run(tmp_path_factory):
     t, r, _ = res.sample(100)
     gait = gait_from_samples(list(sw.joint_names), t, r)
     bag = tmp_path_factory.mktemp('sim') / 'bag'
-    run = simulate_to_bag(sw, gait, 8, bag, optimization=res, params={'swimmer': 'purcell', 'stiffness': 0.01})
-    return sw, res, run
+    run = simulate_to_bag(sw, gait, CYCLES, bag, optimization=res, params={'swimmer': 'purcell', 'stiffness': 0.01})
+    return sw, res, run, gait
 
 
 def test_bag_reads_with_rosbags_every_message_in_order(speed_run):
     from rosbags.highlevel import AnyReader
-    sw, res, run = speed_run
-    n = int(np.floor(8 * res.period * 100 + 1e-9)) + 1
+    sw, res, run, _ = speed_run
+    n = int(np.floor(CYCLES * res.period * 100 + 1e-9)) + 1       # t_k = k / rate <= cycles * period
     assert run.message_counts['/joint_states'] == n and run.message_counts['/pose'] == n
     assert run.message_counts['/markers'] == len(range(0, n, 10)) and run.message_counts['/clock'] == n
     with AnyReader([run.bag]) as reader:
@@ -41,54 +66,173 @@ def test_bag_reads_with_rosbags_every_message_in_order(speed_run):
                 assert list(msg.name) == ['alpha1', 'alpha2']
             assert t >= last
             last = t
-    assert counts == run.message_counts
-    assert stamps == [round(k / 100 * 1e9) for k in range(n)]
+    assert counts == run.message_counts and run.message_count == 4 * n + len(range(0, n, 10)) + 3
+    assert stamps == [round(k / 100 * 1e9) for k in range(n)]          # monotone, every 10 ms
     with AnyReader([run.bag / f'{run.bag.name}_0.mcap']) as reader:      # the .mcap file alone too
         assert sum(1 for _ in reader.messages()) == run.message_count
 
 
 def test_analyze_reads_it_like_a_recorded_bag_and_agrees_with_the_physics(speed_run):
     from passive_swimmer_ros.analysis.recorded import analyze_bag
-    sw, res, run = speed_run
+    sw, res, run, _ = speed_run
     result = analyze_bag(run.bag)
     d = result.to_dict()
     pred = evaluate_gait(sw, res.alpha1_coefficients, res.period, frame='middle')
     cycles = d['cycles']
-    assert len(cycles) >= 6
-    # the last cycles are on the limit cycle: the exact speed (middle-link frame) to 1e-4
-    assert cycles[-1]['speed'] == pytest.approx(pred.speed, rel=1e-4)
+    assert len(cycles) >= CYCLES - 2
+    # on the limit cycle from the start: every cycle at the exact speed (middle-link frame), within
+    # what analyze resolves from 100 Hz samples (its cycle boundaries fall between stamps: 5e-4 here)
+    for c in cycles:
+        assert c['speed'] == pytest.approx(pred.net_speed, rel=1e-3)
+    assert cycles[-1]['speed'] == pytest.approx(pred.net_speed, rel=1e-4)
 
 
-def test_same_bytes_as_the_node_publishes(speed_run):
-    pytest.importorskip('rclpy')
-    from rclpy.serialization import deserialize_message
-    from sensor_msgs.msg import JointState
-    from visualization_msgs.msg import MarkerArray
+def test_joint_states_pose_and_odom_equal_the_node_integrator_at_the_same_stamps(speed_run):
+    """The bag's numbers are the swimmer_simulator node's physics: its integrator (SwimmerSim)
+    started on the orbit gives the same joint states, pose and twist at every stamp.
+    """
+    sw, res, run, gait = speed_run
+    msgs = read_topics(run.bag, ['/joint_states', '/pose', '/odom'])
+    js = [m for _, m in msgs['/joint_states']]
+    t = np.array([stamp_s(m) for m in js])
+    lc = LimitCycleTrajectory(sw, gait)
+    sim = SwimmerSim(sw, tolerance=1e-10, passive=lc.passive_start)
+    sim.start(Drive(gait, 0.0), 0.0)
+    ref = sim.outputs(t)
+    assert np.max(np.abs(np.array([m.position for m in js]) - ref['alpha'])) < 1e-9
+    assert np.max(np.abs(np.array([m.velocity for m in js]) - ref['alpha_dot'])) < 1e-8
+    assert np.max(np.abs(np.array([m.effort for m in js]) - ref['tau'])) < 1e-9
+    pose = np.array([[m.pose.position.x, m.pose.position.y, 2 * np.arctan2(m.pose.orientation.z, m.pose.orientation.w)]
+                     for _, m in msgs['/pose']])
+    assert np.max(np.abs(pose - ref['pose'])) < 1e-9
+    odom = [m for _, m in msgs['/odom']]
+    xi = np.array([[m.twist.twist.linear.x, m.twist.twist.linear.y, m.twist.twist.angular.z] for m in odom])
+    assert np.max(np.abs(xi - ref['xi'])) < 1e-8
+    assert [m.child_frame_id for m in odom[:1]] == ['middle_link'] and odom[0].header.frame_id == 'world'
+    # the physics' exact displacement per cycle, and whole cycles composed in closed form
+    ev = evaluate_gait(sw, res.alpha1_coefficients, res.period)
+    assert np.allclose(lc.delta, ev.displacement_middle, rtol=1e-8, atol=1e-12)
+    starts = lc.outputs(np.arange(CYCLES + 1) * res.period)['pose']
+    g = np.zeros(3)
+    for c in range(CYCLES + 1):
+        assert np.allclose(starts[c], g, rtol=1e-12, atol=1e-13)
+        g = se2_compose(g, lc.delta)
 
-    from passive_swimmer_ros.nodes.sim_output import SimOutput
-    from passive_swimmer_ros.sim.rows import OutputRows
+
+def test_the_limit_cycle_of_a_chain_equals_the_node_integrator():
+    """Two driven and two passive joints (five links): the trajectory equals SwimmerSim started on
+    the orbit, and its cycle displacement equals the physics' (evaluate_chain).
+    """
+    from test_simulation_chain import C1, C3, PERIOD, chain_gait
+
+    from passive_swimmer_ros.physics.definition import resolve_swimmer
+    from passive_swimmer_ros.physics.gait import evaluate_chain
+    sw = resolve_swimmer('five_link_j1_j3')
+    drives = {1: C1, 3: C3}
+    gait = chain_gait(sw, drives)
+    lc = LimitCycleTrajectory(sw, gait, pose=(0.3, -0.2, 0.7))
+    t = np.arange(0, 3 * PERIOD, 0.01)
+    out = lc.outputs(t)
+    sim = SwimmerSim(sw, tolerance=1e-10, pose=(0.3, -0.2, 0.7), passive=lc.passive_start)
+    sim.start(Drive(gait, 0.0), 0.0)
+    ref = sim.outputs(t)
+    for key in ('alpha', 'alpha_dot', 'tau', 'pose', 'xi'):
+        assert out[key].shape == ref[key].shape and np.max(np.abs(out[key] - ref[key])) < 1e-8, key
+    ev = evaluate_chain(sw, drives, PERIOD)
+    assert np.allclose(lc.delta, ev.displacement_middle, rtol=1e-7, atol=1e-11)
+    # the grid interpolation and the series summed directly agree to round-off
+    direct = lc.outputs(t, direct=True)
+    assert max(float(np.max(np.abs(out[k] - direct[k]))) for k in out) < 1e-12
+
+
+def test_from_rest_the_swim_settles_onto_the_limit_cycle(tmp_path):
+    """start='rest' is the node's start (passive joints at rest): its joint states begin away from
+    the orbit and contract onto the limit-cycle run's.
+    """
     sw = make_swimmer('tlink', stiffness=0.02)
-    rng = np.random.default_rng(1)
-    n = 40
-    out = {'t': np.arange(n) / 100, 'alpha': rng.normal(size=(n, 2)), 'alpha_dot': rng.normal(size=(n, 2)),
-           'tau': rng.normal(size=(n, 2)), 'pose': rng.normal(size=(n, 3)), 'xi': rng.normal(size=(n, 3))}
-    stamps = np.arange(n, dtype=np.int64) * 10_000_000 + 123
-    a = SimOutput(sw, 'world', 'middle_link').serialize(out, stamps, 7, 1, 10, True)
-    b = OutputRows(sw, 'world', 'middle_link').serialize(out, stamps, 7, 1, 10, True)
+    gait = gait_from_samples(['alpha1'], np.arange(64) / 64 * 1.2, np.sin(2 * np.pi * np.arange(64) / 64)[:, None])
+    runs = {}
+    for start in ('rest', 'limit-cycle'):
+        run = simulate_to_bag(sw, gait, 40, tmp_path / start, start=start, marker_rate=0.0, clock=False)
+        assert set(run.message_counts) == {'/joint_states', '/pose', '/odom'} and run.start == start
+        runs[start] = np.array([m.position for _, m in read_topics(run.bag, ['/joint_states'])['/joint_states']])
+    gap = np.abs(runs['rest'][:, 1] - runs['limit-cycle'][:, 1])
+    assert gap[0] > 0.05 and gap[-100:].max() < 1e-7
+    assert np.max(np.abs(runs['rest'][:, 0] - runs['limit-cycle'][:, 0])) < 1e-13     # the same drive
+
+
+@pytest.mark.parametrize('preset', ['tlink', 'five_link_j1_j3'])
+def test_the_rows_are_what_rclpy_serializes_for_the_same_messages(preset):
+    """The one layout module (sim/rows.py, published by the node, written by simulate): every row
+    is, byte for byte up to alignment padding, rclpy's serialization of the message built from the
+    same values with rclpy's own classes.
+    """
+    pytest.importorskip('rclpy')
     from geometry_msgs.msg import PoseStamped
     from nav_msgs.msg import Odometry
+    from rclpy.serialization import deserialize_message, serialize_message
     from rosgraph_msgs.msg import Clock
-    types = {'js': JointState, 'pose': PoseStamped, 'odom': Odometry, 'clock': Clock, 'markers': MarkerArray}
-    for key, cls in types.items():
-        # same layout and length; the same message field by field (rclpy leaves its alignment
-        # padding bytes unset, rosbags writes zeros, so raw bytes may differ only there)
-        assert a[key].shape == b[key].shape and a[key].shape[0] > 0, key
-        for ra, rb in zip(a[key], b[key]):
-            assert deserialize_message(ra.tobytes(), cls) == deserialize_message(rb.tobytes(), cls), key
-    js = deserialize_message(b['js'][3].tobytes(), JointState)
-    assert list(js.position) == out['alpha'][3].tolist() and js.header.stamp.nanosec == 30_000_123
-    ma = deserialize_message(b['markers'][0].tobytes(), MarkerArray)
-    assert len(ma.markers) == 3 and ma.markers[2].scale.x == pytest.approx(1 / 3)
+    from sensor_msgs.msg import JointState
+    from visualization_msgs.msg import Marker, MarkerArray
+
+    from passive_swimmer_ros.physics.definition import resolve_swimmer
+    from passive_swimmer_ros.sim.rows import OutputRows, link_color
+    sw = resolve_swimmer(preset) if preset != 'tlink' else make_swimmer('tlink', stiffness=0.02)
+    J = sw.joint_count
+    rng = np.random.default_rng(1)
+    n = 40
+    out = {'t': np.arange(n) / 100, 'alpha': rng.normal(size=(n, J)), 'alpha_dot': rng.normal(size=(n, J)),
+           'tau': rng.normal(size=(n, J)), 'pose': rng.normal(size=(n, 3)), 'xi': rng.normal(size=(n, 3))}
+    stamps = np.arange(n, dtype=np.int64) * 10_000_000 + 123
+    rows = OutputRows(sw, 'world', 'middle_link').serialize(out, stamps, 7, 2, 10, True)
+
+    def header(msg, i, frame='world'):
+        msg.header.stamp.sec, msg.header.stamp.nanosec = int(stamps[i] // 10**9), int(stamps[i] % 10**9)
+        msg.header.frame_id = frame
+        return msg
+
+    def same(row, msg):
+        ref = serialize_message(msg)          # (float32 fields, e.g. colours, compare after the round trip)
+        assert len(row) == len(ref)
+        assert deserialize_message(row.tobytes(), type(msg)) == deserialize_message(ref, type(msg))
+
+    assert rows['js'].shape[0] == rows['clock'].shape[0] == n
+    for i in range(n):
+        js = header(JointState(), i, '')
+        js.name = list(sw.joint_names)
+        js.position, js.velocity, js.effort = (out[k][i].tolist() for k in ('alpha', 'alpha_dot', 'tau'))
+        same(rows['js'][i], js)
+        clock = Clock()
+        clock.clock.sec, clock.clock.nanosec = int(stamps[i] // 10**9), int(stamps[i] % 10**9)
+        same(rows['clock'][i], clock)
+    assert list(rows['index_pose']) == [i for i in range(n) if (7 + i) % 2 == 0]
+    for r, i in enumerate(rows['index_pose']):
+        x, y, th = out['pose'][i]
+        ps = header(PoseStamped(), i)
+        ps.pose.position.x, ps.pose.position.y = x, y
+        ps.pose.orientation.z, ps.pose.orientation.w = np.sin(th / 2), np.cos(th / 2)
+        same(rows['pose'][r], ps)
+        od = header(Odometry(), i)
+        od.child_frame_id = 'middle_link'
+        od.pose.pose = ps.pose
+        od.twist.twist.linear.x, od.twist.twist.linear.y, od.twist.twist.angular.z = out['xi'][i]
+        same(rows['odom'][r], od)
+    assert list(rows['index_markers']) == [3, 13, 23, 33]
+    idx = rows['index_markers']           # link poses in the world, batched as the rows do (same rounding)
+    worlds = se2_compose(out['pose'][idx][:, None, :], sw.link_poses(out['alpha'][idx]))
+    for r, i in enumerate(idx):
+        world = worlds[r]
+        ma = MarkerArray()
+        for j, length in enumerate(sw.link_lengths):
+            m = header(Marker(), i)
+            m.ns, m.id, m.type, m.action = 'links', j, Marker.CUBE, Marker.ADD
+            m.pose.position.x, m.pose.position.y = world[j, 0], world[j, 1]
+            m.pose.orientation.z, m.pose.orientation.w = np.sin(world[j, 2] / 2), np.cos(world[j, 2] / 2)
+            m.scale.x, m.scale.y, m.scale.z = float(length), 0.02, 0.02
+            m.color.r, m.color.g, m.color.b = link_color(j, sw.link_count)
+            m.color.a = 1.0
+            ma.markers.append(m)
+        same(rows['markers'][r], ma)
 
 
 def _cli(*args):
@@ -104,7 +248,13 @@ def test_cli_gait_file_and_bad_input(tmp_path):
     out = json.loads(p.stdout)
     assert out['message_counts']['/joint_states'] == 481 and out['message_counts']['/gait'] == 1
     assert (tmp_path / 'b' / 'metadata.yaml').exists()
+    p = _cli('--swimmer', 'tlink', '--gait', str(gait), '--cycles', '3', '--bag', str(tmp_path / 'r'), '--json',
+             '--start', 'rest')
+    assert p.returncode == 0, p.stderr
+    rest = json.loads(p.stdout)
+    assert rest['start'] == 'rest' and rest['message_counts'] == out['message_counts']
     for args, word in ((['--gait', str(gait), '--cycles', '0'], 'cycles'),
+                       (['--gait', str(gait), '--cycles', '2', '--start', 'moving'], 'invalid choice'),
                        (['--gait', str(tmp_path / 'missing.json'), '--cycles', '2'], 'missing.json'),
                        (['--objective', 'speed', '--gait', str(gait), '--cycles', '2'], 'not allowed'),
                        (['--gait', str(gait), '--cycles', '2', '--stiffness', '-1'], 'stiffness'),

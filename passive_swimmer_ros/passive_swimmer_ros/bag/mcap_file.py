@@ -1,13 +1,18 @@
 """A lean, crash-tolerant MCAP file writer and a record scanner for truncated files.
 
 Why not ``mcap.writer.Writer`` for the messages: its ``add_message`` builds a ``Message``
-dataclass and a per-record ``RecordBuilder`` round trip, measured at 7.5 us per message here;
-this writer appends one ``struct``-packed header and the payload to the current chunk's
-``bytearray`` (1.1-1.6 us, same machine and run), which is what lets one Python process record tens of thousands
-of messages per second.  Everything that is not per message (header, schemas, channels,
-metadata, chunk, indexes, statistics, summary, footer) is encoded with the ``mcap`` package's
-own record classes, and every file is checked with ``mcap``'s and ``rosbags``' readers in the
-tests.
+dataclass and a per-record ``RecordBuilder`` round trip, measured at 7.5 us per message here
+(10.9 us for a 724-byte Odometry, mcap 1.6.0, 2026-12-16) and it has no call for many
+messages; this writer appends one ``struct``-packed header and the payload to the current
+chunk's ``bytearray`` (1.1-1.6 us, same machine and run), which is what lets one Python process
+record tens of thousands of messages per second, and :meth:`McapFileWriter.add_records` appends
+many pre-serialized messages of one channel at once (headers built as numpy columns, well under
+a microsecond per message), which is what ``passive-swimmer simulate`` needs.  Everything that
+is not per message (header, schemas, channels, metadata, indexes, statistics, summary, footer)
+is encoded with the ``mcap`` package's own record classes; the Chunk record's fixed header is
+packed here (:func:`chunk_record_header`, checked against ``mcap``'s own encoding in the tests)
+so a chunk's records go to the file without being copied into one buffer first.  Every file is
+checked with ``mcap``'s and ``rosbags``' readers in the tests.
 
 Layout (what rosbag2's MCAP plugin writes, same record kinds)::
 
@@ -29,12 +34,12 @@ from __future__ import annotations
 import os
 import struct
 import zlib
-from array import array
 from dataclasses import dataclass, field
 from io import BytesIO
 from pathlib import Path
 from typing import Iterator
 
+import numpy as np
 from mcap.data_stream import ReadDataStream, RecordBuilder
 from mcap.opcode import Opcode
 from mcap.records import (Channel, Chunk, ChunkIndex, DataEnd, Footer, Header, Message, Metadata,
@@ -53,7 +58,10 @@ _MESSAGE_HEADER = struct.Struct('<BQHIQQ')     # opcode, record length, channel,
 _pack_message_header = _MESSAGE_HEADER.pack      # record length = 22 (fields) + payload
 _MESSAGE_INDEX_HEADER = struct.Struct('<BQHI')  # opcode, record length, channel, array bytes
 _RECORD_HEADER = struct.Struct('<BQ')
-_LITTLE_ENDIAN = array('Q', [1]).tobytes()[0] == 1
+_CHUNK_FIELDS = struct.Struct('<BQQQQI')          # opcode, record length, start, end, uncompressed size, crc
+MESSAGE_RECORD = np.dtype([('op', 'u1'), ('length', '<u8'), ('channel', '<u2'), ('sequence', '<u4'),
+                           ('log_time', '<u8'), ('publish_time', '<u8')])
+"""An MCAP Message record's header (31 bytes), as a numpy structured dtype."""
 
 
 def _zstd_compressor():
@@ -85,13 +93,14 @@ class FileStatistics:
 class McapFileWriter:
     """Writes one MCAP file of profile ``ros2``: chunked, indexed, with a summary.
 
-    ``compression`` is 'none' or 'zstd' (chunk compression, level 1).  Channel ids are
-    assigned 1, 2, ... in registration order; schema ids likewise.
+    ``compression`` is 'none' or 'zstd' (chunk compression, level 1).  ``chunk_crc``: store each
+    chunk's CRC-32 (False writes 0, "not computed", as rosbag2's MCAP plugin does by default).
+    Channel ids are assigned 1, 2, ... in registration order; schema ids likewise.
     """
 
     def __init__(self, path: str | os.PathLike, *, compression: str = 'none',
                  chunk_size: int = DEFAULT_CHUNK_SIZE, library: str = 'passive_swimmer_ros',
-                 compression_ratio: float = 1.0):
+                 compression_ratio: float = 1.0, chunk_crc: bool = True):
         if compression not in COMPRESSIONS:
             raise BagError(f'compression must be one of {", ".join(COMPRESSIONS)} (got {compression!r})')
         if chunk_size < 1024:
@@ -100,6 +109,7 @@ class McapFileWriter:
         self._compressor = _zstd_compressor() if compression == 'zstd' else None
         self._compression_name = 'zstd' if self._compressor else ''
         self._chunk_size = int(chunk_size)
+        self._chunk_crc = bool(chunk_crc)
         try:
             self._file = open(self.path, 'xb', buffering=0)   # never clobber an existing file
         except FileExistsError:
@@ -111,10 +121,13 @@ class McapFileWriter:
         self._channels: list[Channel] = []
         self._metadata_indexes: list[MetadataIndex] = []
         self._chunk_indexes: list[ChunkIndex] = []
-        self._chunk = bytearray()
+        self._chunk = bytearray()         # the open chunk's tail (add_message appends here)
+        self._pieces: list = []           # ... after these buffers (add_records), in file order
+        self._pieces_size = 0
         # compressed / raw size of the last chunk (a previous file's ratio is a good first guess)
         self._compression_ratio = float(compression_ratio) if self._compressor else 1.0
         self._index: list[list[int]] = [[]]   # per channel id: [log_time, offset, log_time, ...]
+        self._bulk: list[list[np.ndarray]] = [[]]   # per channel id: (k, 2) log time, offset (add_records)
         self.stats = FileStatistics()
         self._closed = False
         self._write(MAGIC + _encode(Header(profile=PROFILE, library=library)))
@@ -132,6 +145,7 @@ class McapFileWriter:
                           schema_id=schema_id, metadata=dict(metadata))
         self._channels.append(channel)
         self._index.append([])
+        self._bulk.append([])
         self.stats.channel_counts[channel.id] = 0
         self._write(_encode(channel))
         return channel.id
@@ -147,17 +161,65 @@ class McapFileWriter:
                     sequence: int = 0) -> None:
         """Append one message to the current chunk (closed and written once it is full)."""
         chunk = self._chunk
-        offset = len(chunk)
+        offset = self._pieces_size + len(chunk)
         chunk += _pack_message_header(5, 22 + len(data), channel_id, sequence, log_time, publish_time)
         chunk += data
         self._index[channel_id] += (log_time, offset)
         if offset >= self._chunk_size:
             self._write_chunk()
 
+    def add_records(self, channel_id: int, log_times, data, publish_times=None, sequences=None) -> None:
+        """Append many pre-serialized messages of one channel: ``data`` (n, size) uint8, row i the
+        payload of message i; ``log_times`` (n,) ns; ``publish_times`` default the log times;
+        ``sequences`` default 0.
+
+        The same records, index entries and chunk boundaries as n calls of :meth:`add_message`
+        (a chunk is closed after the first message that starts at or beyond the chunk size),
+        built with numpy: one header row per message, filled as columns.
+        """
+        data = np.asarray(data)
+        if data.ndim != 2 or data.dtype != np.uint8:
+            raise ValueError(f'data must be an (n, size) uint8 array (got {data.dtype} {data.shape})')
+        n, size = data.shape
+        log_times = np.asarray(log_times, dtype=np.int64).reshape(-1)
+        if log_times.size != n:
+            raise ValueError(f'{log_times.size} log times for {n} messages')
+        if not 0 < channel_id < len(self._index):
+            raise ValueError(f'channel {channel_id} is not registered')
+        if n == 0:
+            return
+        records = np.empty((n, MESSAGE_RECORD.itemsize + size), np.uint8)
+        head = records[:, :MESSAGE_RECORD.itemsize].view(MESSAGE_RECORD)[:, 0]
+        head['op'] = 5
+        head['length'] = 22 + size
+        head['channel'] = channel_id
+        head['sequence'] = 0 if sequences is None else np.asarray(sequences) & 0xFFFFFFFF
+        head['log_time'] = log_times
+        head['publish_time'] = log_times if publish_times is None else np.asarray(publish_times, np.int64)
+        records[:, MESSAGE_RECORD.itemsize:] = data
+        rsize = records.shape[1]
+        i = 0
+        while i < n:
+            base = self._pieces_size + len(self._chunk)
+            # messages i .. j-1 go into this chunk: through the first one starting at or beyond the chunk size
+            j = min(n, i + max(0, -(-(self._chunk_size - base) // rsize)) + 1)
+            if self._chunk:
+                self._pieces.append(bytes(self._chunk))
+                self._chunk = bytearray()
+            self._pieces.append(records[i:j])
+            self._pieces_size = base + (j - i) * rsize
+            pairs = np.empty((j - i, 2), np.int64)
+            pairs[:, 0] = log_times[i:j]
+            pairs[:, 1] = base + rsize * np.arange(j - i)
+            self._bulk[channel_id].append(pairs)
+            if base + (j - 1 - i) * rsize >= self._chunk_size:
+                self._write_chunk()
+            i = j
+
     @property
     def size(self) -> int:
         """File size estimate: bytes written plus the open chunk as it will be compressed."""
-        return self._position + int(len(self._chunk) * self._compression_ratio)
+        return self._position + int((self._pieces_size + len(self._chunk)) * self._compression_ratio)
 
     @property
     def compression_ratio(self) -> float:
@@ -165,36 +227,54 @@ class McapFileWriter:
         return self._compression_ratio
 
     @property
+    def chunk_size(self) -> int:
+        """Uncompressed size at which a chunk is closed."""
+        return self._chunk_size
+
+    @property
+    def open_chunk_bytes(self) -> int:
+        """Uncompressed bytes in the open chunk."""
+        return self._pieces_size + len(self._chunk)
+
+    @property
     def pending_message_count(self) -> int:
         """Messages in the open chunk (not yet on disk)."""
-        return sum(len(lst) for lst in self._index) // 2
+        return sum(len(lst) for lst in self._index) // 2 + sum(p.shape[0] for b in self._bulk for p in b)
 
     # ------------------------------------------------------------------ chunks
     def _write_chunk(self) -> None:
-        if not self._chunk:
+        if not self._chunk and not self._pieces:
             return
-        raw = bytes(self._chunk)
-        self._chunk = bytearray()
+        pieces = self._pieces + [self._chunk] if self._chunk else self._pieces
+        raw_size = self._pieces_size + len(self._chunk)
+        self._chunk, self._pieces, self._pieces_size = bytearray(), [], 0
         index, self._index = self._index, [[] for _ in self._index]
-        start = min(min(lst[0::2]) for lst in index if lst)
-        end = max(max(lst[0::2]) for lst in index if lst)
-        data = self._compressor.compress(raw) if self._compressor else raw
-        self._compression_ratio = len(data) / len(raw)
-        chunk_record = _encode(Chunk(compression=self._compression_name, data=data,
-                                     message_start_time=start, message_end_time=end,
-                                     uncompressed_crc=zlib.crc32(raw), uncompressed_size=len(raw)))
+        bulk, self._bulk = self._bulk, [[] for _ in self._bulk]
+        entries = {c: _index_entries(index[c], bulk[c]) for c in range(len(index)) if index[c] or bulk[c]}
+        start = int(min(e[:, 0].min() for e in entries.values()))
+        end = int(max(e[:, 0].max() for e in entries.values()))
+        crc = 0
+        if self._chunk_crc:
+            for piece in pieces:
+                crc = zlib.crc32(piece, crc)
+        if self._compressor:
+            data = [self._compressor.compress(b''.join(pieces))]
+            data_size = len(data[0])
+        else:
+            data, data_size = pieces, raw_size
+        self._compression_ratio = data_size / raw_size
+        head = chunk_record_header(start, end, raw_size, crc, self._compression_name, data_size)
         chunk_offset = self._position
-        index_offset = chunk_offset + len(chunk_record)
+        chunk_length = len(head) + data_size
+        index_offset = chunk_offset + chunk_length
         offsets: dict[int, int] = {}
         index_records = []
         stats = self.stats
-        for channel_id, lst in enumerate(index):
-            if not lst:
-                continue
+        for channel_id, e in entries.items():
             offsets[channel_id] = index_offset + sum(len(r) for r in index_records)
-            index_records.append(_message_index(channel_id, lst))
-            stats.channel_counts[channel_id] += len(lst) // 2
-            stats.message_count += len(lst) // 2
+            index_records.append(_message_index(channel_id, e))
+            stats.channel_counts[channel_id] += e.shape[0]
+            stats.message_count += e.shape[0]
         index_bytes = b''.join(index_records)
         if stats.chunk_count == 0:
             stats.start_time = start
@@ -203,21 +283,25 @@ class McapFileWriter:
         stats.chunk_count += 1
         self._chunk_indexes.append(ChunkIndex(
             message_start_time=start, message_end_time=end, chunk_start_offset=chunk_offset,
-            chunk_length=len(chunk_record), message_index_offsets=offsets,
+            chunk_length=chunk_length, message_index_offsets=offsets,
             message_index_length=len(index_bytes), compression=self._compression_name,
-            compressed_size=len(data), uncompressed_size=len(raw)))
-        self._write(chunk_record + index_bytes)
+            compressed_size=data_size, uncompressed_size=raw_size))
+        self._write(head)
+        for piece in data:
+            self._write(piece)
+        self._write(index_bytes)
 
     def flush(self) -> None:
         """Close the open chunk and hand it to the operating system (survives SIGKILL)."""
         self._write_chunk()
 
-    def _write(self, data: bytes) -> None:
-        view = memoryview(data)
+    def _write(self, data) -> None:
+        view = memoryview(data).cast('B')
+        size = len(view)
         while view:
             written = self._file.write(view)
             view = view[written:]
-        self._position += len(data)
+        self._position += size
 
     # ------------------------------------------------------------------ finish
     def close(self, fsync: bool = True) -> FileStatistics:
@@ -273,11 +357,28 @@ class McapFileWriter:
                           channel_message_counts={k: v for k, v in s.channel_counts.items()})
 
 
-def _message_index(channel_id: int, flat: list[int]) -> bytes:
-    entries = array('Q', flat)
-    if not _LITTLE_ENDIAN:  # pragma: no cover - MCAP is little endian
-        entries.byteswap()
-    body = entries.tobytes()
+def chunk_record_header(start: int, end: int, uncompressed_size: int, crc: int, compression: str,
+                        data_size: int) -> bytes:
+    """An MCAP Chunk record up to its records: opcode, length, message start / end time,
+    uncompressed size and CRC, compression string, records length (MCAP spec, Chunk op 0x06).
+    """
+    name = compression.encode()
+    length = 8 + 8 + 8 + 4 + 4 + len(name) + 8 + data_size
+    return (_CHUNK_FIELDS.pack(Opcode.CHUNK, length, start, end, uncompressed_size, crc)
+            + struct.pack('<I', len(name)) + name + struct.pack('<Q', data_size))
+
+
+def _index_entries(flat: list[int], bulk: list[np.ndarray]) -> np.ndarray:
+    """(k, 2) int64 (log time, offset) of one channel in one chunk, in offset (= file) order."""
+    parts = ([np.array(flat, np.int64).reshape(-1, 2)] if flat else []) + bulk
+    e = parts[0] if len(parts) == 1 else np.concatenate(parts)
+    if flat and bulk:
+        e = e[np.argsort(e[:, 1], kind='stable')]
+    return e
+
+
+def _message_index(channel_id: int, entries: np.ndarray) -> bytes:
+    body = entries.astype('<u8', copy=False).tobytes()
     return _MESSAGE_INDEX_HEADER.pack(Opcode.MESSAGE_INDEX, 2 + 4 + len(body), channel_id, len(body)) + body
 
 

@@ -5,6 +5,7 @@
     with BagWriter('bags/run1', compression='zstd') as bag:
         js = bag.add_topic(TopicInfo('/joint_states', 'sensor_msgs/msg/JointState', (qos,)))
         bag.write(js, cdr_bytes, log_time_ns, publish_time_ns)
+        bag.write_many(js, rows, log_times_ns)      # many messages of one topic: (n, size) uint8 rows
 
 gives ``bags/run1/metadata.yaml`` and ``bags/run1/run1_0.mcap`` (``run1_1.mcap``, ... when a
 size or duration split is asked for), exactly the layout of ``ros2 bag record -s mcap``:
@@ -22,7 +23,10 @@ from __future__ import annotations
 import os
 import shutil
 import time
+from functools import lru_cache
 from pathlib import Path
+
+import numpy as np
 
 from .errors import BagError
 from .mcap_file import COMPRESSIONS, DEFAULT_CHUNK_SIZE, McapFileWriter
@@ -97,14 +101,28 @@ def _fsync_path(path: Path) -> None:
         os.close(fd)
 
 
+@lru_cache(maxsize=64)
+def _profiles_yaml(profiles: tuple) -> str:
+    """profiles_to_yaml, once per distinct QoS tuple (a PyYAML dump costs milliseconds)."""
+    return profiles_to_yaml(profiles)
+
+
 class BagWriter:
-    """Writes one bag directory; see the module docstring.  Not thread-safe (one writer thread)."""
+    """Writes one bag directory; see the module docstring.  Not thread-safe (one writer thread).
+
+    ``sync``: fsync the files and the directory on :meth:`close` (default; the recorder's choice,
+    so a finished bag survives a power cut).  ``sync=False`` leaves that to the operating system,
+    as rosbag2's MCAP writer does.  ``chunk_crc``: store chunk CRCs (default; rosbag2's MCAP
+    plugin does not, ``noChunkCRC: true``).
+    """
 
     def __init__(self, bag_dir: str | os.PathLike, *, compression: str = 'none',
                  max_bag_size: int = 0, max_bag_duration: float = 0.0,
                  chunk_size: int = DEFAULT_CHUNK_SIZE, custom_data: dict[str, str] | None = None,
-                 ros_distro: str = ROS_DISTRO):
+                 ros_distro: str = ROS_DISTRO, sync: bool = True, chunk_crc: bool = True):
         validate_options(compression, max_bag_size, max_bag_duration)
+        self._sync = bool(sync)
+        self._chunk_crc = bool(chunk_crc)
         self.path, created = prepare_bag_directory(bag_dir)
         self.name = self.path.resolve().name
         self._compression = compression
@@ -153,7 +171,7 @@ class BagWriter:
                                                    definition.data)
             self._schema_ids[definition.type_name] = schema_id
         return self._file.register_channel(topic.name, topic.serialization_format, schema_id, {
-            'offered_qos_profiles': profiles_to_yaml(topic.offered_qos_profiles),
+            'offered_qos_profiles': _profiles_yaml(tuple(topic.offered_qos_profiles)),
             'topic_type_hash': topic.type_description_hash,
         })
 
@@ -179,6 +197,45 @@ class BagWriter:
             self._file_first_time = log_time
         file.add_message(topic_id, log_time, log_time if publish_time is None else publish_time,
                          data, sequence & 0xFFFFFFFF)
+
+    def write_many(self, topic_id: int, data, log_times, publish_times=None) -> None:
+        """Write many serialized messages of one topic: ``data`` (n, size) uint8 (row i is message
+        i's CDR bytes), ``log_times`` (n,) ns since the epoch, ``publish_times`` default the log times.
+
+        The same bag as n calls of :meth:`write` (files split by size or duration where those
+        calls would split them), written with :meth:`McapFileWriter.add_records`.
+        """
+        data = np.asarray(data)
+        log_times = np.asarray(log_times, dtype=np.int64).reshape(-1)
+        publish = None if publish_times is None else np.asarray(publish_times, dtype=np.int64).reshape(-1)
+        if data.ndim != 2 or data.dtype != np.uint8 or log_times.size != data.shape[0]:
+            raise ValueError(f'data must be (n, size) uint8 with n log times (got {data.dtype} {data.shape}, '
+                             f'{log_times.size} times)')
+        if publish is not None and publish.size != log_times.size:
+            raise ValueError(f'{publish.size} publish times for {log_times.size} messages')
+        n = data.shape[0]
+        record = 31 + data.shape[1]
+        i = 0
+        while i < n:
+            file = self._file
+            j = n
+            if self._file_first_time is None:
+                self._file_first_time = int(log_times[i])
+            elif (self._split_size and file.size >= self._split_size) or \
+                    (self._split_duration and log_times[i] - self._file_first_time >= self._split_duration):
+                self._split()
+                file = self._file
+                self._file_first_time = int(log_times[i])
+            if self._split_duration:      # through the last message before the duration is reached
+                j = i + 1 + int(np.searchsorted(log_times[i + 1:], self._file_first_time + self._split_duration))
+            if self._split_size:          # through the message that reaches the size, and no further
+                # than the message that closes the open chunk (the file then grows by its index too)
+                room = max(0, self._split_size - file.size)
+                j = min(j, i + max(1, -(-room // max(1, int(record * file.compression_ratio)))),
+                        i + max(0, -(-(file.chunk_size - file.open_chunk_bytes) // record)) + 1)
+            j = min(j, n)
+            file.add_records(topic_id, log_times[i:j], data[i:j], None if publish is None else publish[i:j])
+            i = j
 
     def flush(self) -> None:
         """Put every message written so far on disk as complete chunks."""
@@ -208,7 +265,7 @@ class BagWriter:
         index = len(self._closed_files)
         self._file = McapFileWriter(self.path / self._file_name(index), compression=self._compression,
                                     chunk_size=self._chunk_size, library=library_identifier(),
-                                    compression_ratio=compression_ratio)
+                                    compression_ratio=compression_ratio, chunk_crc=self._chunk_crc)
         self._file_first_time = None
         self._schema_ids = {}
         for topic, definition in zip(self._topics, self._definitions):
@@ -260,13 +317,14 @@ class BagWriter:
         """Finish the last file and write metadata.yaml; returns the bag's metadata."""
         if self._closed:
             return self._snapshot(include_current=False)
-        self._close_file(fsync=True)
+        self._close_file(fsync=self._sync)
         self._closed = True
         metadata = self._snapshot(include_current=False)
-        write_metadata(self.path, metadata)
-        for info in self._closed_files[:-1]:          # split files were closed without a sync
-            _fsync_path(self.path / info.path)
-        _fsync_path(self.path)
+        write_metadata(self.path, metadata, fsync=self._sync)
+        if self._sync:
+            for info in self._closed_files[:-1]:          # split files were closed without a sync
+                _fsync_path(self.path / info.path)
+            _fsync_path(self.path)
         return metadata
 
     def __enter__(self) -> 'BagWriter':

@@ -59,12 +59,13 @@ from passive_swimmer_ros.nodes.pacing import Pacer, fast_ack_profile
 from passive_swimmer_ros.nodes.qos import INPUT_QOS, LATCHED_QOS, STREAM_QOS
 from passive_swimmer_ros.nodes.ros_parameters import ParameterSet, format_parameters
 from passive_swimmer_ros.nodes.runner import RunnableNode, run_node
-from passive_swimmer_ros.nodes.sim_output import SimOutput
+from passive_swimmer_ros.nodes.sim_output import publish_rows
 from passive_swimmer_ros.parameters import MODEL_PARAMS, SIMULATOR_PARAMS, node_swimmer
 from passive_swimmer_ros.physics import evaluate_gait, make_frame
 from passive_swimmer_ros.physics.reconstruction import se2_compose
 from passive_swimmer_ros.physics.drive import Drive, Gait, GaitError, gait_from_samples
 from passive_swimmer_ros.physics.simulation import IntegrationError, SwimmerSim
+from passive_swimmer_ros.sim.rows import OutputRows
 
 NODE_NAME = 'swimmer_simulator'
 ACK_POLL = Duration(seconds=0.1)   # flat out: how often a wait for acknowledgements looks at the stop request
@@ -199,7 +200,7 @@ class SwimmerSimulatorNode(RunnableNode):
         self.sub_gait_volatile = self.create_subscription(JointTrajectory, 'gait', self._on_gait, INPUT_QOS,
                                                           callback_group=group)
         self.srv_reset = self.create_service(Trigger, '~/reset', self._on_reset, callback_group=group)
-        self.output = SimOutput(self.sw, p['world_frame'], p['body_frame'])
+        self.output = OutputRows(self.sw, p['world_frame'], p['body_frame'])
         self._thread = threading.Thread(target=self._loop_guarded, name='simulation', daemon=True)
         self._thread.start()
         self.get_logger().info(f"waiting for a gait on {self.sub_gait.topic_name} "
@@ -320,8 +321,8 @@ class SwimmerSimulatorNode(RunnableNode):
                     if delay > 0:
                         time.sleep(delay)
             flat_out = due is None and not self._external_clock()
-            self.published += self.output.publish(rows, self._output_publishers(),
-                                                  self._wait_acked if flat_out else None)
+            self.published += publish_rows(rows, self._output_publishers(),
+                                           self._wait_acked if flat_out else None)
             self.t_last = float(times[-1])
             self.k_next += len(times)
             self._cycles(self.t_last)
@@ -480,7 +481,7 @@ class SwimmerSimulatorNode(RunnableNode):
             if self.gait is not None:
                 self.prediction = self._predict(self.gait)
         if (model_keys | {'world_frame', 'body_frame'}) & changed.keys():
-            self.output = SimOutput(self.sw, p['world_frame'], p['body_frame'])
+            self.output = OutputRows(self.sw, p['world_frame'], p['body_frame'])
         if 'publish_clock' in changed:
             if p['publish_clock'] and self.pub_clock is None:
                 self.pub_clock = self.create_publisher(Clock, '/clock', STREAM_QOS)

@@ -136,12 +136,14 @@ class CdrLayout:
                 raise RuntimeError(f'CDR slot {name} of {type_name} did not round-trip')
 
     def fill(self, n: int, **values) -> np.ndarray:
-        out = np.tile(self.template, (n, 1))
+        """(n, size) uint8: the template n times with the named slots set (arrays of n or scalars)."""
+        out = np.empty((n, self.size), np.uint8)
+        out[:] = self.template
         for name, arr in values.items():
             dt = _SLOT_DTYPES[self.slots[name][1]]
             off = self.offsets[name]
-            col = np.ascontiguousarray(np.broadcast_to(np.asarray(arr).astype(dt, copy=False), (n,)))
-            out[:, off:off + dt.itemsize] = col.view(np.uint8).reshape(n, dt.itemsize)
+            # the slot's bytes of every row seen as one (unaligned) column of its type: numpy casts in place
+            out[:, off:off + dt.itemsize].view(dt)[:, 0] = arr
         return out
 
 

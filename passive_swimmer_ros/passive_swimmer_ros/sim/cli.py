@@ -103,7 +103,7 @@ def cmd_simulate(args) -> int:
     from passive_swimmer_ros.bag.errors import BagError
     try:
         run = simulate_to_bag(sw, gait, args.cycles, args.bag, rate=rate, pose_rate=pose_rate,
-                              marker_rate=marker_rate, clock=not args.no_clock, tolerance=tolerance,
+                              marker_rate=marker_rate, clock=not args.no_clock, start=args.start, tolerance=tolerance,
                               optimization=optimization, params=params, trajectory=trajectory,
                               compression=args.compression)
     except BagError as exc:
@@ -114,8 +114,8 @@ def cmd_simulate(args) -> int:
     else:
         print(f'bag: {run.bag} ({run.message_count} messages: '
               + ', '.join(f'{k} {v}' for k, v in run.message_counts.items()) + ')')
-        print(f'{run.cycles} cycles of {run.period:.6g} s = {run.sim_seconds:.6g} s simulated in '
-              f'{run.wall_seconds:.3f} s ({run.real_time_factor:.0f}x real time)')
+        print(f'{run.cycles} cycles of {run.period:.6g} s = {run.sim_seconds:.6g} s simulated (start: {run.start}) '
+              f'in {run.wall_seconds:.3f} s ({run.real_time_factor:.0f}x real time)')
     return 0
 
 
@@ -138,11 +138,16 @@ def register(subparsers):
                    help='pose / odom rate in Hz, a divisor of --rate (default 0: every output)')
     p.add_argument('--marker-rate', type=float, default=_SIM['marker_rate'].default,
                    help='markers rate in Hz, a divisor of --rate, 0 = none (default 10)')
-    p.add_argument('--tolerance', type=float, default=_SIM['tolerance'].default, help='integration tolerance')
+    p.add_argument('--start', choices=('limit-cycle', 'rest'), default='limit-cycle',
+                   help='passive joints on their limit cycle from t = 0 (default: the settled swim, evaluated as '
+                        'arrays) or at rest like the node (the transient integrated, slower)')
+    p.add_argument('--tolerance', type=float, default=_SIM['tolerance'].default,
+                   help='integration tolerance (--start rest)')
     p.add_argument('--fourier-order', type=int, default=4, help='harmonics of the optimized drive (default 4)')
     p.add_argument('--joint-limit', type=float, default=2.0, help='joint limit of the optimization (rad, default 2)')
     p.add_argument('--no-clock', action='store_true', help='do not write /clock')
-    p.add_argument('--compression', choices=('none', 'zstd'), default='none', help='MCAP chunk compression')
+    p.add_argument('--compression', choices=('none', 'zstd'), default='none',
+                   help="MCAP chunk compression (default none, rosbag2's default)")
     p.add_argument('--quiet', action='store_true', help='no progress on stderr')
     p.add_argument('--json', action='store_true', help='machine-readable summary')
     p.set_defaults(func=cmd_simulate)

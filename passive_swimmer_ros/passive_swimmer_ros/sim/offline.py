@@ -1,26 +1,34 @@
 """A swim written straight to a rosbag2 bag, without ROS or DDS (``passive-swimmer simulate``).
 
-:func:`simulate_to_bag` runs the simulator's integrator (:class:`~passive_swimmer_ros.physics.
-simulation.SwimmerSim`, the same drive and limit-cycle replay as the swimmer_simulator node)
-over whole cycles of one gait and writes what the node publishes with ``publish_clock`` on --
-``/joint_states``, ``/pose``, ``/odom``, ``/markers``, ``/clock``, the same CDR layouts
-(:mod:`passive_swimmer_ros.sim.rows`) -- plus the latched gait the simulator followed
+:func:`simulate_to_bag` writes what the swimmer_simulator node publishes with ``publish_clock``
+on -- ``/joint_states``, ``/pose``, ``/odom``, ``/markers``, ``/clock``, the node's own CDR
+layouts (:mod:`passive_swimmer_ros.sim.rows`) -- plus the latched gait it followed
 (``/gait_optimizer/optimal_gait``, ``/gait_optimizer/fourier_coefficients`` and
 ``/gait_optimizer/summary`` when the gait was optimized, ``/gait`` for a gait file), as a
-rosbag2 (MCAP) bag with the package's bag writer.  Header stamps and /clock are simulation time
-from 0, as in the bring-up's bags; log times are ``start + simulation time`` (ns since the epoch).
+rosbag2 (MCAP) bag with the package's bag writer (rosbag2's defaults: no compression, 768 KiB
+chunks).  Header stamps and /clock are simulation time from 0, as in the bring-up's bags; log
+times are ``start + simulation time`` (ns since the epoch).
 
-Messages are appended to the MCAP chunks in blocks built with numpy (one record header per row,
-filled as columns), every topic's messages of one window of WINDOW output steps together, so
-writing costs well under a microsecond per message instead of the per-message path of the
-recorder; the file is in log-time order up to one window (5 s at 100 Hz), and its readers
-(rosbags, mcap, the package's BagReader) return messages in log-time order from the indexes.
+Two starts:
+
+* ``limit-cycle`` (default): the passive joints start on their limit cycle, so every output is
+  a periodic function of the phase plus a whole number of cycle displacements, and the whole
+  swim is evaluated as arrays (:class:`~passive_swimmer_ros.sim.trajectory.LimitCycleTrajectory`)
+  -- the node's output once it has settled (a node started with ``initial_shape`` on the orbit);
+* ``rest``: the passive joints start at rest, as the node does by default, integrated by the
+  node's own integrator (:class:`~passive_swimmer_ros.physics.simulation.SwimmerSim`); the
+  transient costs what the node pays for it (about 0.15 s for purcell's 9 settling cycles, 0.4 s
+  for tlink's 27, on the reference machine).
+
+Messages go to the bag per block of BLOCK output steps, each topic's rows of a block as one
+:meth:`~passive_swimmer_ros.bag.writer.BagWriter.write_many` call, so the file is in log-time
+order up to one block (10 s at 100 Hz); its readers (rosbags, mcap, the package's BagReader)
+return messages in log-time order from the indexes.
 """
 from __future__ import annotations
 
 import math
 import time
-from array import array
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -34,25 +42,21 @@ from passive_swimmer_ros.physics.drive import Drive, Gait
 from passive_swimmer_ros.physics.simulation import SwimmerSim
 from passive_swimmer_ros.sim.cdr import default_message, typestore
 from passive_swimmer_ros.sim.rows import ORDER, TOPIC_NAMES, TOPIC_TYPES, OutputRows
+from passive_swimmer_ros.sim.trajectory import LimitCycleTrajectory
 
-BATCH = 2000
-"""Output steps integrated and written per block."""
-WINDOW = 500
-"""Output steps whose messages are written together (the file is in time order up to one window)."""
+BLOCK = 1000
+"""Output steps evaluated, serialized and written together."""
+STARTS = ('limit-cycle', 'rest')
 STREAM = QosProfile(history='keep_last', depth=1000, reliability='reliable', durability='volatile')
 """What the simulator offers on its output topics (nodes/qos.py STREAM_QOS)."""
 LATCHED = QosProfile(history='keep_last', depth=1, reliability='reliable', durability='transient_local')
 """What the optimizer offers on its results (nodes/qos.py LATCHED_QOS)."""
 OPTIMIZER = '/gait_optimizer'
 
-_RECORD = np.dtype([('op', 'u1'), ('length', '<u8'), ('channel', '<u2'), ('sequence', '<u4'),
-                    ('log_time', '<u8'), ('publish_time', '<u8')])
-"""An MCAP Message record header (31 bytes)."""
-
 
 @dataclass
 class SimulationRun:
-    """What :func:`simulate_to_bag` wrote and how fast."""
+    """What :func:`simulate_to_bag` wrote and how fast (``stages``: wall seconds per stage)."""
 
     bag: Path
     cycles: int
@@ -61,6 +65,8 @@ class SimulationRun:
     wall_seconds: float
     message_counts: dict = field(default_factory=dict)
     final_pose: tuple = ()
+    start: str = 'limit-cycle'
+    stages: dict = field(default_factory=dict)
 
     @property
     def real_time_factor(self) -> float:
@@ -71,10 +77,11 @@ class SimulationRun:
         return int(sum(self.message_counts.values()))
 
     def to_dict(self) -> dict:
-        return {'bag': str(self.bag), 'cycles': self.cycles, 'period': self.period,
+        return {'bag': str(self.bag), 'cycles': self.cycles, 'period': self.period, 'start': self.start,
                 'sim_seconds': self.sim_seconds, 'wall_seconds': self.wall_seconds,
                 'real_time_factor': self.real_time_factor, 'message_count': self.message_count,
-                'message_counts': dict(self.message_counts), 'final_pose': list(self.final_pose)}
+                'message_counts': dict(self.message_counts), 'final_pose': list(self.final_pose),
+                'stages': dict(self.stages)}
 
 
 def _divisor(rate: float, sub_rate: float, name: str) -> int:
@@ -85,64 +92,6 @@ def _divisor(rate: float, sub_rate: float, name: str) -> int:
     if steps < 1 or abs(every - steps) > 1e-9 * every:
         raise ValueError(f'{name} {sub_rate:g} Hz must divide rate {rate:g} Hz')
     return steps
-
-
-class _BlockWriter:
-    """Appends rows of serialized messages to a BagWriter's current MCAP file, many at once."""
-
-    def __init__(self, bag: BagWriter):
-        self.bag = bag
-
-    def write(self, blocks: list[tuple[int, np.ndarray, np.ndarray]], steps: np.ndarray) -> None:
-        """``blocks``: (channel id, log times int64 (n,), rows uint8 (n, size), step of each row (n,)).
-
-        Written in windows of WINDOW steps, every topic's rows of a window together (topics in the
-        given order), so the file is in time order up to one window.
-        """
-        blocks = [b for b in blocks if b[1].size]
-        if not blocks:
-            return
-        records = []
-        for channel, log_times, rows, _ in blocks:
-            n, size = rows.shape
-            head = np.zeros(n, _RECORD)
-            head['op'] = 5
-            head['length'] = 22 + size
-            head['channel'] = channel
-            head['log_time'] = log_times
-            head['publish_time'] = log_times
-            records.append(np.concatenate([head.view(np.uint8).reshape(n, _RECORD.itemsize), rows], axis=1))
-        edges = np.arange(int(steps[0]), int(steps[-1]) + WINDOW, WINDOW)
-        cuts = [np.searchsorted(b[3], edges) for b in blocks]
-        for w in range(edges.size - 1):
-            for (channel, log_times, _, _), rec, cut in zip(blocks, records, cuts):
-                i, j = cut[w], cut[w + 1]
-                if j > i:
-                    self._append(channel, log_times[i:j], rec[i:j])
-
-    def _append(self, channel: int, log_times: np.ndarray, records: np.ndarray) -> None:
-        """Records of one channel into the current chunk of the bag's McapFileWriter, with the
-        message index entries add_message keeps (log time, offset; held in an array('Q') instead of
-        a list: McapFileWriter's chunk writer reads either); the chunk is closed (and the next
-        begun) whenever a message starts at or beyond the chunk size.
-        """
-        f = self.bag._file
-        n, size = records.shape
-        i = 0
-        while i < n:
-            base = len(f._chunk)
-            j = min(n, i + max(0, -(-(f._chunk_size - base) // size)) + 1)   # through the closing message
-            f._chunk += memoryview(records[i:j]).cast('B')
-            pairs = np.empty(2 * (j - i), np.uint64)
-            pairs[0::2] = log_times[i:j]
-            pairs[1::2] = base + size * np.arange(j - i)
-            index = f._index[channel]
-            if not isinstance(index, array):       # a list after each chunk: the same entries as an array
-                index = f._index[channel] = array('Q', index)
-            index.frombytes(pairs.astype('<u8', copy=False).tobytes())
-            if int(pairs[-1]) >= f._chunk_size:
-                f._write_chunk()
-            i = j
 
 
 def _trajectory_message(joint_names, t, r, r_dot, period: float):
@@ -214,11 +163,13 @@ def _summary_values(result, params: dict) -> dict:
 
 def simulate_to_bag(swimmer, gait: Gait, cycles: int, bag_dir, *, rate: float = 100.0, pose_rate: float = 0.0,
                     marker_rate: float = 10.0, clock: bool = True, world_frame: str = 'world',
-                    body_frame: str = 'middle_link', tolerance: float = 1e-9, integrator: str = 'collocation',
-                    optimization=None, params: dict | None = None, trajectory=None, compression: str = 'none',
-                    progress=None) -> SimulationRun:
-    """Swim ``cycles`` whole cycles of ``gait`` from rest and write the bag ``bag_dir``.
+                    body_frame: str = 'middle_link', start: str = 'limit-cycle', tolerance: float = 1e-9,
+                    integrator: str = 'collocation', optimization=None, params: dict | None = None,
+                    trajectory=None, compression: str = 'none', progress=None) -> SimulationRun:
+    """Swim ``cycles`` whole cycles of ``gait`` and write the bag ``bag_dir``.
 
+    ``start``: 'limit-cycle' (the passive joints on their periodic orbit from t = 0) or 'rest'
+    (from rest, integrated like the node; ``tolerance`` and ``integrator`` apply to it).
     ``optimization`` (an OptimizationResult) adds the optimizer's latched topics; otherwise
     ``trajectory`` ((joint names, t, r, r_dot)) is written as the latched ``/gait``.
     Raises ValueError for bad arguments (BagError for a bag directory that cannot be made).
@@ -227,19 +178,26 @@ def simulate_to_bag(swimmer, gait: Gait, cycles: int, bag_dir, *, rate: float = 
         raise ValueError(f'cycles must be in 1..1e7 (got {cycles})')
     if not 0 < rate <= 1e5:
         raise ValueError(f'rate must be in (0, 1e5] Hz (got {rate:g})')
+    if start not in STARTS:
+        raise ValueError(f"start must be one of {', '.join(STARTS)} (got {start!r})")
     pose_every = _divisor(rate, pose_rate, 'pose_rate') or 1
     marker_every = _divisor(rate, marker_rate, 'marker_rate')
     period = float(gait.period)
     t_finish = int(cycles) * period
     n_steps = int(math.floor(t_finish * rate + 1e-9)) + 1
-    out_rows = OutputRows(swimmer, world_frame, body_frame)
-    sim = SwimmerSim(swimmer, tolerance=tolerance, integrator=integrator)
-    sim.start(Drive(gait, 0.0), 0.0)
+    stages = dict.fromkeys(('setup', 'trajectory', 'rows', 'write', 'close'), 0.0)
     counts = {}
     wall0 = time.perf_counter()
+    out_rows = OutputRows(swimmer, world_frame, body_frame)
+    if start == 'limit-cycle':
+        source = LimitCycleTrajectory(swimmer, gait)
+    else:
+        source = SwimmerSim(swimmer, tolerance=tolerance, integrator=integrator)
+        source.start(Drive(gait, 0.0), 0.0)
     start_ns = time.time_ns()
-    with BagWriter(bag_dir, compression=compression) as bag:
-        blocks = _BlockWriter(bag)
+    # rosbag2's MCAP defaults: no fsync (the bag is complete once close() returns), no chunk CRC
+    bag = BagWriter(bag_dir, compression=compression, sync=False, chunk_crc=False)
+    try:
         latched = []
         if optimization is not None:
             res = optimization
@@ -260,34 +218,45 @@ def simulate_to_bag(swimmer, gait: Gait, cycles: int, bag_dir, *, rate: float = 
             tid = bag.add_topic(TopicInfo(topic, type_name, (LATCHED,)))
             bag.write(tid, bytes(store.serialize_cdr(msg, type_name)), start_ns, start_ns)
             counts[topic] = 1
-        keys = [k for k in ORDER if k != 'clock' or clock]
-        if marker_every == 0:
-            keys.remove('markers')
-        ids = {}
+        keys = [k for k in ORDER if (k != 'clock' or clock) and (k != 'markers' or marker_every)]
+        ids, names = {}, {}
         for key in keys:
             name = TOPIC_NAMES[key]
-            name = name if name.startswith('/') else '/' + name
-            ids[key] = bag.add_topic(TopicInfo(name, TOPIC_TYPES[key], (STREAM,)))
-            counts[name] = 0
+            names[key] = name if name.startswith('/') else '/' + name
+            ids[key] = bag.add_topic(TopicInfo(names[key], TOPIC_TYPES[key], (STREAM,)))
+            counts[names[key]] = 0
+        clock_now = time.perf_counter()
+        stages['setup'] = clock_now - wall0
         pose = (0.0, 0.0, 0.0)
-        for k0 in range(0, n_steps, BATCH):
-            k = np.arange(k0, min(n_steps, k0 + BATCH))
+        for k0 in range(0, n_steps, BLOCK):
+            k = np.arange(k0, min(n_steps, k0 + BLOCK))
             times = k / rate
-            out = sim.outputs(times)
+            out = source.outputs(times)
+            c1 = time.perf_counter()
             stamps = np.round(times * 1e9).astype(np.int64)
             rows = out_rows.serialize(out, stamps, k0, pose_every, marker_every, clock)
-            block = []
+            c2 = time.perf_counter()
+            log_times = start_ns + stamps
             for key in keys:
-                if rows.get(key) is None:
-                    continue
-                idx = rows['index_' + key]
-                block.append((ids[key], start_ns + stamps[idx], rows[key], k[idx]))
-                name = TOPIC_NAMES[key]
-                counts[name if name.startswith('/') else '/' + name] += int(idx.size)
-            blocks.write(block, k)
-            sim.forget_before(float(times[-1]) - 1.5 * period)
+                if rows.get(key) is not None:
+                    idx = rows['index_' + key]
+                    bag.write_many(ids[key], rows[key], log_times[idx])
+                    counts[names[key]] += int(idx.size)
+            c3 = time.perf_counter()
+            stages['trajectory'] += c1 - clock_now
+            stages['rows'] += c2 - c1
+            stages['write'] += c3 - c2
+            clock_now = c3
+            if start == 'rest':
+                source.forget_before(float(times[-1]) - 1.5 * period)
             pose = tuple(float(x) for x in out['pose'][-1])
             if progress is not None:
                 progress(float(times[-1]), t_finish)
+    except BaseException:
+        bag.close()
+        raise
+    bag.close()
     wall = time.perf_counter() - wall0
-    return SimulationRun(Path(bag_dir), int(cycles), period, float((n_steps - 1) / rate), wall, counts, pose)
+    stages['close'] = time.perf_counter() - clock_now
+    return SimulationRun(Path(bag_dir), int(cycles), period, float((n_steps - 1) / rate), wall, counts, pose,
+                         start, stages)

@@ -1,10 +1,13 @@
-"""The simulator's output messages as raw CDR rows, without ROS.
+"""The simulator's output messages as raw CDR rows, without ROS: the one home of their layouts.
 
 One output step is one row per topic: joint_states every step; pose and odom every
 ``pose_every`` steps; markers every ``marker_every`` steps; /clock when asked.  Rows are filled
-with numpy (:class:`~passive_swimmer_ros.sim.cdr.CdrLayout`): the swimmer_simulator node
-publishes the same layouts (nodes/sim_output.py, checked field by field in test_simulate.py) and
-``passive-swimmer simulate`` writes these rows to a bag.
+with numpy (:class:`~passive_swimmer_ros.sim.cdr.CdrLayout`, templates serialized once with
+rosbags' ROS 2 Jazzy type store).  Both consumers take the same rows: the swimmer_simulator
+node publishes them as serialized messages (nodes/sim_output.py ``publish_rows``) and
+``passive-swimmer simulate`` writes them to a bag (sim/offline.py).  Row i of a topic is one
+complete CDR message, byte for byte what rclpy's ``serialize_message`` gives for the same
+message, alignment padding zeroed (test_simulate.py checks it field by field with rclpy).
 """
 from __future__ import annotations
 
@@ -13,7 +16,7 @@ import numpy as np
 from passive_swimmer_ros.physics.reconstruction import se2_compose
 from passive_swimmer_ros.sim.cdr import CdrLayout, default_message, stamp_parts
 
-LINK_COLORS = ((0.20, 0.45, 0.90), (0.55, 0.55, 0.55), (0.95, 0.55, 0.10))  # driven, middle, passive
+LINK_COLORS = ((0.20, 0.45, 0.90), (0.55, 0.55, 0.55), (0.95, 0.55, 0.10))  # first, inner, last link
 LINK_WIDTH = 0.02
 STAMP = {'sec': ('header.stamp.sec', 'i4'), 'nsec': ('header.stamp.nanosec', 'u4')}
 MARKER_CUBE, MARKER_ADD = 1, 0
@@ -25,10 +28,16 @@ TOPIC_TYPES = {'clock': 'rosgraph_msgs/msg/Clock', 'js': 'sensor_msgs/msg/JointS
 TOPIC_NAMES = {'clock': '/clock', 'js': 'joint_states', 'pose': 'pose', 'odom': 'odom', 'markers': 'markers'}
 """Row key -> the simulator's (relative) topic name."""
 ORDER = ('clock', 'js', 'pose', 'odom', 'markers')
+"""Row keys in publishing order (one step's messages: /clock first)."""
 
 
 def _yaw_quat(theta):
     return np.sin(np.asarray(theta) / 2), np.cos(np.asarray(theta) / 2)
+
+
+def link_color(i: int, link_count: int) -> tuple:
+    """Marker colour of link i: the first, the inner ones, the last."""
+    return LINK_COLORS[0 if i == 0 else 2 if i == link_count - 1 else 1]
 
 
 class OutputRows:
@@ -73,7 +82,7 @@ class OutputRows:
             m.type = MARKER_CUBE
             m.action = MARKER_ADD
             m.scale.x, m.scale.y, m.scale.z = float(length), LINK_WIDTH, LINK_WIDTH
-            m.color.r, m.color.g, m.color.b = LINK_COLORS[i % len(LINK_COLORS)]
+            m.color.r, m.color.g, m.color.b = link_color(i, swimmer.link_count)
             m.color.a = 1.0
             ma.markers.append(m)
             mslots[f'sec{i}'] = (f'markers[{i}].header.stamp.sec', 'i4')
@@ -85,8 +94,8 @@ class OutputRows:
 
     def serialize(self, out: dict, stamps_ns: np.ndarray, k0: int, pose_every: int, marker_every: int,
                   clock: bool) -> dict:
-        """Rows per topic (key -> (n, size) uint8 or None) for the outputs ``out``
-        (SwimmerSim.outputs) of steps k0, k0 + 1, ...; also 'index_<key>': the steps of each row.
+        """Rows per topic (key -> (n, size) uint8 or None) for the outputs ``out`` (SwimmerSim.outputs
+        or sim.trajectory) of steps k0, k0 + 1, ...; also 'index_<key>': each row's position in ``out``.
         """
         n = out['t'].size
         sec, nsec = stamp_parts(stamps_ns)
@@ -110,7 +119,7 @@ class OutputRows:
         if marker_every > 0:
             midx = np.nonzero(k % marker_every == 0)[0]
             if midx.size:
-                links = self.sw.link_poses(a[midx])                       # (m, links, 3) middle-link frame
+                links = self.sw.link_poses(a[midx])                       # (m, links, 3) base-link frame
                 world = se2_compose(out['pose'][midx][:, None, :], links)   # (m, links, 3)
                 mv = {}
                 for i in range(world.shape[1]):
