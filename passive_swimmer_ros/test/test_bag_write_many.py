@@ -36,7 +36,11 @@ def write_bag(path, data, many: bool, block=500, **options):
             hi = lo + block * 10_000_000
             for tid, (_, rows, t) in zip(ids, data):
                 sel = (t >= lo) & (t < hi)
-                if many:
+                if many == 'room':            # rows with 31 free bytes in front (no payload copy)
+                    room = np.zeros((int(sel.sum()), 31 + rows.shape[1]), np.uint8)
+                    room[:, 31:] = rows[sel]
+                    bag.write_many(tid, room, t[sel], header_room=True)
+                elif many:
                     bag.write_many(tid, rows[sel], t[sel])
                 else:
                     for r, ti in zip(rows[sel], t[sel]):
@@ -66,10 +70,11 @@ def chunks(files):
 
 @pytest.mark.parametrize('options', [{}, {'compression': 'zstd'}, {'max_bag_duration': 7.0},
                                      {'max_bag_size': 1 << 20}, {'chunk_crc': False}])
-def test_write_many_gives_the_bag_of_one_write_per_message(tmp_path, options):
+@pytest.mark.parametrize('mode', [True, 'room'])
+def test_write_many_gives_the_bag_of_one_write_per_message(tmp_path, options, mode):
     data = streams()
     one = write_bag(tmp_path / 'one', data, False, **options)
-    many = write_bag(tmp_path / 'many', data, True, **options)
+    many = write_bag(tmp_path / 'many', data, mode, **options)
     assert [f.name.replace('many', 'one') for f in many] == [f.name for f in one]
     if options.get('max_bag_duration') or options.get('max_bag_size'):
         assert len(one) > 1                       # the split really happened

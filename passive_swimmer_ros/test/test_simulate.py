@@ -58,16 +58,28 @@ def test_bag_reads_with_rosbags_every_message_in_order(speed_run):
     assert run.message_counts['/markers'] == len(range(0, n, 10)) and run.message_counts['/clock'] == n
     with AnyReader([run.bag]) as reader:
         counts, stamps, last = {}, [], -1
+        latched = {}
         for conn, t, raw in reader.messages():
             counts[conn.topic] = counts.get(conn.topic, 0) + 1
+            msg = reader.deserialize(raw, conn.msgtype)           # every message of every topic decodes
             if conn.topic == '/joint_states':
-                msg = reader.deserialize(raw, conn.msgtype)
                 stamps.append(msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec)
                 assert list(msg.name) == ['alpha1', 'alpha2']
+            elif conn.topic.startswith('/gait_optimizer/'):
+                latched[conn.topic] = msg
             assert t >= last
             last = t
     assert counts == run.message_counts and run.message_count == 4 * n + len(range(0, n, 10)) + 3
     assert stamps == [round(k / 100 * 1e9) for k in range(n)]          # monotone, every 10 ms
+    traj = latched['/gait_optimizer/optimal_gait']
+    assert list(traj.joint_names) == ['alpha1', 'alpha2'] and len(traj.points) == 101
+    last = traj.points[-1].time_from_start
+    assert last.sec + last.nanosec * 1e-9 == pytest.approx(res.period, abs=1e-9)
+    assert np.allclose(traj.points[0].positions, traj.points[-1].positions)
+    coeffs = latched['/gait_optimizer/fourier_coefficients']
+    assert coeffs.data[0] == res.period and [d.size for d in coeffs.layout.dim] == [2, len(coeffs.data) // 2]
+    summary = {kv.key: kv.value for kv in latched['/gait_optimizer/summary'].values}
+    assert float(summary['period']) == pytest.approx(res.period) and summary['swimmer'] == 'purcell'
     with AnyReader([run.bag / f'{run.bag.name}_0.mcap']) as reader:      # the .mcap file alone too
         assert sum(1 for _ in reader.messages()) == run.message_count
 

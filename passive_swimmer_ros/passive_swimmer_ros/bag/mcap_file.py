@@ -168,10 +168,13 @@ class McapFileWriter:
         if offset >= self._chunk_size:
             self._write_chunk()
 
-    def add_records(self, channel_id: int, log_times, data, publish_times=None, sequences=None) -> None:
+    def add_records(self, channel_id: int, log_times, data, publish_times=None, sequences=None,
+                    header_room: bool = False) -> None:
         """Append many pre-serialized messages of one channel: ``data`` (n, size) uint8, row i the
         payload of message i; ``log_times`` (n,) ns; ``publish_times`` default the log times;
-        ``sequences`` default 0.
+        ``sequences`` default 0.  ``header_room``: each row of ``data`` starts with 31 free bytes
+        (MESSAGE_RECORD) and the payload follows; the headers are written there (no copy of the
+        payloads; ``data`` must be C-contiguous and is kept until its chunk is written).
 
         The same records, index entries and chunk boundaries as n calls of :meth:`add_message`
         (a chunk is closed after the first message that starts at or beyond the chunk size),
@@ -181,6 +184,10 @@ class McapFileWriter:
         if data.ndim != 2 or data.dtype != np.uint8:
             raise ValueError(f'data must be an (n, size) uint8 array (got {data.dtype} {data.shape})')
         n, size = data.shape
+        if header_room:
+            size -= MESSAGE_RECORD.itemsize
+            if size < 0 or not data.flags.c_contiguous:
+                raise ValueError('header_room: data must be C-contiguous rows of 31 free bytes and the payload')
         log_times = np.asarray(log_times, dtype=np.int64).reshape(-1)
         if log_times.size != n:
             raise ValueError(f'{log_times.size} log times for {n} messages')
@@ -188,7 +195,7 @@ class McapFileWriter:
             raise ValueError(f'channel {channel_id} is not registered')
         if n == 0:
             return
-        records = np.empty((n, MESSAGE_RECORD.itemsize + size), np.uint8)
+        records = data if header_room else np.empty((n, MESSAGE_RECORD.itemsize + size), np.uint8)
         head = records[:, :MESSAGE_RECORD.itemsize].view(MESSAGE_RECORD)[:, 0]
         head['op'] = 5
         head['length'] = 22 + size
@@ -196,7 +203,8 @@ class McapFileWriter:
         head['sequence'] = 0 if sequences is None else np.asarray(sequences) & 0xFFFFFFFF
         head['log_time'] = log_times
         head['publish_time'] = log_times if publish_times is None else np.asarray(publish_times, np.int64)
-        records[:, MESSAGE_RECORD.itemsize:] = data
+        if not header_room:
+            records[:, MESSAGE_RECORD.itemsize:] = data
         rsize = records.shape[1]
         i = 0
         while i < n:

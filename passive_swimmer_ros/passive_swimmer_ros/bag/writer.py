@@ -198,9 +198,10 @@ class BagWriter:
         file.add_message(topic_id, log_time, log_time if publish_time is None else publish_time,
                          data, sequence & 0xFFFFFFFF)
 
-    def write_many(self, topic_id: int, data, log_times, publish_times=None) -> None:
+    def write_many(self, topic_id: int, data, log_times, publish_times=None, header_room: bool = False) -> None:
         """Write many serialized messages of one topic: ``data`` (n, size) uint8 (row i is message
-        i's CDR bytes), ``log_times`` (n,) ns since the epoch, ``publish_times`` default the log times.
+        i's CDR bytes), ``log_times`` (n,) ns since the epoch, ``publish_times`` default the log times;
+        ``header_room``: rows start with 31 free bytes for the record header (McapFileWriter.add_records).
 
         The same bag as n calls of :meth:`write` (files split by size or duration where those
         calls would split them), written with :meth:`McapFileWriter.add_records`.
@@ -214,7 +215,7 @@ class BagWriter:
         if publish is not None and publish.size != log_times.size:
             raise ValueError(f'{publish.size} publish times for {log_times.size} messages')
         n = data.shape[0]
-        record = 31 + data.shape[1]
+        record = data.shape[1] + (0 if header_room else 31)
         i = 0
         while i < n:
             file = self._file
@@ -234,7 +235,8 @@ class BagWriter:
                 j = min(j, i + max(1, -(-room // max(1, int(record * file.compression_ratio)))),
                         i + max(0, -(-(file.chunk_size - file.open_chunk_bytes) // record)) + 1)
             j = min(j, n)
-            file.add_records(topic_id, log_times[i:j], data[i:j], None if publish is None else publish[i:j])
+            file.add_records(topic_id, log_times[i:j], data[i:j], None if publish is None else publish[i:j],
+                             header_room=header_room)
             i = j
 
     def flush(self) -> None:

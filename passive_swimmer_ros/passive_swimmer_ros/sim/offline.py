@@ -34,13 +34,14 @@ from pathlib import Path
 
 import numpy as np
 
+from passive_swimmer_ros.bag.mcap_file import MESSAGE_RECORD
 from passive_swimmer_ros.bag.metadata import TopicInfo
 from passive_swimmer_ros.bag.qos import QosProfile
 from passive_swimmer_ros.bag.writer import BagWriter
 from passive_swimmer_ros.codec import encode_values
 from passive_swimmer_ros.physics.drive import Drive, Gait
 from passive_swimmer_ros.physics.simulation import SwimmerSim
-from passive_swimmer_ros.sim.cdr import default_message, typestore
+from passive_swimmer_ros.sim.cdr import default_message, serialize
 from passive_swimmer_ros.sim.rows import ORDER, TOPIC_NAMES, TOPIC_TYPES, OutputRows
 from passive_swimmer_ros.sim.trajectory import LimitCycleTrajectory
 
@@ -96,25 +97,22 @@ def _divisor(rate: float, sub_rate: float, name: str) -> int:
 
 def _trajectory_message(joint_names, t, r, r_dot, period: float):
     """trajectory_msgs/JointTrajectory of one period, endpoint included (as the optimizer's)."""
-    store = typestore()
     msg = default_message('trajectory_msgs/msg/JointTrajectory')
     msg.joint_names = list(joint_names)
     t = np.append(np.asarray(t, float), period)
     r = np.vstack([r, r[:1]])
     r_dot = np.vstack([r_dot, r_dot[:1]])
-    Point = store.types['trajectory_msgs/msg/JointTrajectoryPoint']
-    Duration = store.types['builtin_interfaces/msg/Duration']
     for tk, rk, vk in zip(t, r, r_dot):
         ns = int(round(tk * 1e9))
-        msg.points.append(Point(positions=np.asarray(rk, float), velocities=np.asarray(vk, float),
-                                accelerations=np.zeros(0), effort=np.zeros(0),
-                                time_from_start=Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)))
+        point = default_message('trajectory_msgs/msg/JointTrajectoryPoint')
+        point.positions, point.velocities = np.asarray(rk, float), np.asarray(vk, float)
+        point.time_from_start.sec, point.time_from_start.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
+        msg.points.append(point)
     return msg
 
 
 def _coefficients_message(alpha1, alpha2, period: float, joint_names):
     """std_msgs/Float64MultiArray in the optimizer's labelled layout (2 x (2n+2))."""
-    store = typestore()
     a1 = [float(x) for x in alpha1]
     a2 = [float(x) for x in alpha2]
     n = max(len(a1), len(a2))
@@ -122,24 +120,26 @@ def _coefficients_message(alpha1, alpha2, period: float, joint_names):
     a2 += [0.0] * (n - len(a2))
     order = (n - 1) // 2
     labels = ['period', 'c0'] + [f'{p}{i}' for i in range(1, order + 1) for p in ('c', 's')]
-    Dim = store.types['std_msgs/msg/MultiArrayDimension']
     msg = default_message('std_msgs/msg/Float64MultiArray')
-    msg.layout.dim = [Dim(label='joint:' + ','.join(joint_names), size=2, stride=2 * (n + 1)),
-                      Dim(label=','.join(labels), size=n + 1, stride=n + 1)]
+    for label, size, stride in (('joint:' + ','.join(joint_names), 2, 2 * (n + 1)), (','.join(labels), n + 1, n + 1)):
+        dim = default_message('std_msgs/msg/MultiArrayDimension')
+        dim.label, dim.size, dim.stride = label, size, stride
+        msg.layout.dim.append(dim)
     msg.data = np.array([float(period)] + a1 + [float(period)] + a2)
     return msg
 
 
 def _summary_message(result, values: dict):
     """diagnostic_msgs/DiagnosticStatus as the optimizer's ~/summary (level OK, the codec's values)."""
-    store = typestore()
-    KeyValue = store.types['diagnostic_msgs/msg/KeyValue']
     msg = default_message('diagnostic_msgs/msg/DiagnosticStatus')
     msg.level = 0 if result.converged else 1
     msg.name = OPTIMIZER
     msg.message = result.message if result.converged else f'not converged: {result.message}'
     msg.hardware_id = str(values.get('swimmer', ''))
-    msg.values = [KeyValue(key=k, value=v) for k, v in encode_values(values)]
+    for k, v in encode_values(values):
+        kv = default_message('diagnostic_msgs/msg/KeyValue')
+        kv.key, kv.value = k, v
+        msg.values.append(kv)
     return msg
 
 
@@ -213,10 +213,9 @@ def simulate_to_bag(swimmer, gait: Gait, cycles: int, bag_dir, *, rate: float = 
             names, t, r, r_dot = trajectory
             latched = [('/gait', 'trajectory_msgs/msg/JointTrajectory',
                         _trajectory_message(names, t, r, r_dot, period))]
-        store = typestore()
         for topic, type_name, msg in latched:
             tid = bag.add_topic(TopicInfo(topic, type_name, (LATCHED,)))
-            bag.write(tid, bytes(store.serialize_cdr(msg, type_name)), start_ns, start_ns)
+            bag.write(tid, serialize(msg, type_name), start_ns, start_ns)
             counts[topic] = 1
         keys = [k for k in ORDER if (k != 'clock' or clock) and (k != 'markers' or marker_every)]
         ids, names = {}, {}
@@ -234,13 +233,13 @@ def simulate_to_bag(swimmer, gait: Gait, cycles: int, bag_dir, *, rate: float = 
             out = source.outputs(times)
             c1 = time.perf_counter()
             stamps = np.round(times * 1e9).astype(np.int64)
-            rows = out_rows.serialize(out, stamps, k0, pose_every, marker_every, clock)
+            rows = out_rows.serialize(out, stamps, k0, pose_every, marker_every, clock, head=MESSAGE_RECORD.itemsize)
             c2 = time.perf_counter()
             log_times = start_ns + stamps
             for key in keys:
                 if rows.get(key) is not None:
                     idx = rows['index_' + key]
-                    bag.write_many(ids[key], rows[key], log_times[idx])
+                    bag.write_many(ids[key], rows[key], log_times[idx], header_room=True)
                     counts[names[key]] += int(idx.size)
             c3 = time.perf_counter()
             stages['trajectory'] += c1 - clock_now

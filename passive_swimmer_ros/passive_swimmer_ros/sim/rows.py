@@ -93,9 +93,10 @@ class OutputRows:
         self.markers = CdrLayout(TOPIC_TYPES['markers'], ma, mslots)
 
     def serialize(self, out: dict, stamps_ns: np.ndarray, k0: int, pose_every: int, marker_every: int,
-                  clock: bool) -> dict:
+                  clock: bool, head: int = 0) -> dict:
         """Rows per topic (key -> (n, size) uint8 or None) for the outputs ``out`` (SwimmerSim.outputs
         or sim.trajectory) of steps k0, k0 + 1, ...; also 'index_<key>': each row's position in ``out``.
+        ``head``: bytes left free before each message (a bag record's header, filled by the writer).
         """
         n = out['t'].size
         sec, nsec = stamp_parts(stamps_ns)
@@ -103,17 +104,17 @@ class OutputRows:
         vals = {}
         for i in range(a.shape[1]):
             vals.update({f'p{i}': a[:, i], f'v{i}': ad[:, i], f'e{i}': tau[:, i]})
-        rows = {'js': self.js.fill(n, sec=sec, nsec=nsec, **vals)}
+        rows = {'js': self.js.fill(n, head, sec=sec, nsec=nsec, **vals)}
         k = k0 + np.arange(n)
         pidx = np.nonzero(k % pose_every == 0)[0]
         x, y, th = out['pose'][pidx, 0], out['pose'][pidx, 1], out['pose'][pidx, 2]
         qz, qw = _yaw_quat(th)
         m = pidx.size
-        rows['pose'] = self.pose.fill(m, sec=sec[pidx], nsec=nsec[pidx], x=x, y=y, qz=qz, qw=qw)
+        rows['pose'] = self.pose.fill(m, head, sec=sec[pidx], nsec=nsec[pidx], x=x, y=y, qz=qz, qw=qw)
         xi = out['xi'][pidx]
-        rows['odom'] = self.odom.fill(m, sec=sec[pidx], nsec=nsec[pidx], x=x, y=y, qz=qz, qw=qw,
+        rows['odom'] = self.odom.fill(m, head, sec=sec[pidx], nsec=nsec[pidx], x=x, y=y, qz=qz, qw=qw,
                                       vx=xi[:, 0], vy=xi[:, 1], wz=xi[:, 2])
-        rows['clock'] = self.clock.fill(n, sec=sec, nsec=nsec) if clock else None
+        rows['clock'] = self.clock.fill(n, head, sec=sec, nsec=nsec) if clock else None
         rows['markers'] = None
         midx = np.zeros(0, dtype=np.int64)
         if marker_every > 0:
@@ -126,7 +127,7 @@ class OutputRows:
                     mqz, mqw = _yaw_quat(world[:, i, 2])
                     mv.update({f'sec{i}': sec[midx], f'nsec{i}': nsec[midx], f'x{i}': world[:, i, 0],
                                f'y{i}': world[:, i, 1], f'qz{i}': mqz, f'qw{i}': mqw})
-                rows['markers'] = self.markers.fill(midx.size, **mv)
+                rows['markers'] = self.markers.fill(midx.size, head, **mv)
         rows['index_js'] = rows['index_clock'] = np.arange(n)
         rows['index_pose'] = rows['index_odom'] = pidx
         rows['index_markers'] = midx
