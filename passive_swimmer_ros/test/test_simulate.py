@@ -173,6 +173,23 @@ def test_from_rest_the_swim_settles_onto_the_limit_cycle(tmp_path):
     assert np.max(np.abs(runs['rest'][:, 0] - runs['limit-cycle'][:, 0])) < 1e-13     # the same drive
 
 
+def test_a_spline_gait_starts_on_its_orbit(tmp_path):
+    """Non-uniform samples (a spline drive): simulated by the node's integrator from the orbit's
+    start, so its first cycle already equals a from-rest swim's settled one, one period later."""
+    sw = make_swimmer('purcell')
+    u = np.sort(np.r_[0.0, np.random.default_rng(0).uniform(0, 1, 30)])
+    a = 0.8 * np.sin(2 * np.pi * u) + 0.2 * np.cos(4 * np.pi * u)
+    gait = gait_from_samples(['alpha1'], np.append(u, 1.0) * 2.0, np.append(a, a[0])[:, None])
+    assert gait.kind == 'spline'
+    run = simulate_to_bag(sw, gait, 2, tmp_path / 'bag', marker_rate=0.0, clock=False)
+    js = np.array([m.position for _, m in read_topics(run.bag, ['/joint_states'])['/joint_states']])
+    assert js.shape == (401, 2)
+    sim = SwimmerSim(sw, tolerance=1e-10)
+    sim.start(Drive(gait, 0.0), 0.0)
+    settled = sim.outputs(np.arange(200) / 100 + 40 * 2.0)['alpha']     # 40 cycles from rest
+    assert np.max(np.abs(js[:200] - settled)) < 1e-6
+
+
 @pytest.mark.parametrize('preset', ['tlink', 'five_link_j1_j3'])
 def test_the_rows_are_what_rclpy_serializes_for_the_same_messages(preset):
     """The one layout module (sim/rows.py, published by the node, written by simulate): every row

@@ -14,11 +14,13 @@ Two starts:
 * ``limit-cycle`` (default): the passive joints start on their limit cycle, so every output is
   a periodic function of the phase plus a whole number of cycle displacements, and the whole
   swim is evaluated as arrays (:class:`~passive_swimmer_ros.sim.trajectory.LimitCycleTrajectory`)
-  -- the node's output once it has settled (a node started with ``initial_shape`` on the orbit);
+  -- the node's output once it has settled (a node started with ``initial_shape`` on the orbit).
+  A spline gait (non-uniform samples; not band-limited) is swum from the orbit's start by the
+  node's integrator instead;
 * ``rest``: the passive joints start at rest, as the node does by default, integrated by the
   node's own integrator (:class:`~passive_swimmer_ros.physics.simulation.SwimmerSim`); the
-  transient costs what the node pays for it (about 0.15 s for purcell's 9 settling cycles, 0.4 s
-  for tlink's 27, on the reference machine).
+  transient costs what the node pays for it (0.13 s of integration for purcell's speed gait, 9
+  cycles to settle; 0.3 s for tlink's, 27 cycles; bench/bench_simulate.py).
 
 Messages go to the bag per block of BLOCK output steps, each topic's rows of a block as one
 :meth:`~passive_swimmer_ros.bag.writer.BagWriter.write_many` call, so the file is in log-time
@@ -189,8 +191,14 @@ def simulate_to_bag(swimmer, gait: Gait, cycles: int, bag_dir, *, rate: float = 
     counts = {}
     wall0 = time.perf_counter()
     out_rows = OutputRows(swimmer, world_frame, body_frame)
-    if start == 'limit-cycle':
+    if start == 'limit-cycle' and gait.kind == 'fourier':
         source = LimitCycleTrajectory(swimmer, gait)
+    elif start == 'limit-cycle':
+        # a spline drive is not band-limited: its passive response converges slowly in harmonics
+        # (1e-5 at 512 phases), so the node's integrator swims it, from the orbit's start
+        source = SwimmerSim(swimmer, passive=LimitCycleTrajectory(swimmer, gait).passive_start,
+                            tolerance=tolerance, integrator=integrator)
+        source.start(Drive(gait, 0.0), 0.0)
     else:
         source = SwimmerSim(swimmer, tolerance=tolerance, integrator=integrator)
         source.start(Drive(gait, 0.0), 0.0)
@@ -246,7 +254,7 @@ def simulate_to_bag(swimmer, gait: Gait, cycles: int, bag_dir, *, rate: float = 
             stages['rows'] += c2 - c1
             stages['write'] += c3 - c2
             clock_now = c3
-            if start == 'rest':
+            if isinstance(source, SwimmerSim):
                 source.forget_before(float(times[-1]) - 1.5 * period)
             pose = tuple(float(x) for x in out['pose'][-1])
             if progress is not None:

@@ -39,8 +39,8 @@ BLOCK = 4096
 GRID = 16384
 """Phases per cycle of the fine grid on which the periodic signals are sampled exactly."""
 STENCIL = 6
-"""Points of the local Lagrange interpolation on that grid (its error: measured 1e-15 of the
-signals' scale for the optimizer's gaits, against the series summed directly, test_simulate.py)."""
+"""Points of the local Lagrange interpolation on that grid (against the series summed directly:
+1e-14 of the signals' scale for the optimizer's gaits; test_simulate.py checks < 1e-12)."""
 
 
 def _E(x):
@@ -62,7 +62,8 @@ class LimitCycleTrajectory:
     """The simulator's outputs on the limit cycle of ``gait``, from ``pose`` at t = 0 (phase 0).
 
     ``waypoints``: phases of the harmonic balance (default 128; 512 for a spline gait, whose
-    passive response is smooth but not band-limited).  Raises ValueError if the swimmer has no
+    passive response is not band-limited: it is then accurate to about 1e-5 only, so
+    simulate_to_bag integrates spline gaits instead).  Raises ValueError if the swimmer has no
     passive joint or the limit cycle cannot be found.
     """
 
