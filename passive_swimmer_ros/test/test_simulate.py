@@ -175,7 +175,8 @@ def test_from_rest_the_swim_settles_onto_the_limit_cycle(tmp_path):
 
 def test_a_spline_gait_starts_on_its_orbit(tmp_path):
     """Non-uniform samples (a spline drive): simulated by the node's integrator from the orbit's
-    start, so its first cycle already equals a from-rest swim's settled one, one period later."""
+    start, so its first cycle already equals a from-rest swim's settled one, one period later.
+    """
     sw = make_swimmer('purcell')
     u = np.sort(np.r_[0.0, np.random.default_rng(0).uniform(0, 1, 30)])
     a = 0.8 * np.sin(2 * np.pi * u) + 0.2 * np.cos(4 * np.pi * u)
