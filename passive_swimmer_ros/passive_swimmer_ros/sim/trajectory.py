@@ -113,8 +113,8 @@ class LimitCycleTrajectory:
         self.delta = np.array([z1.real, z1.imag, Theta])           # displacement per cycle, base-link frame
         self.pose0 = np.asarray(pose, float).reshape(3)
         # one coefficient matrix for everything periodic, columns: r_p (P), r_p_dot (P), xi (3),
-        # tau_a (A), theta_p (real signals: Re sum_h c_h e^{2 pi i h tau}), then Q(tau) = sum_h q_h
-        # e^{2 pi i h tau} as its h >= 0 part and the conjugate of its h < 0 part
+        # tau_a (A), r_a (A), r_a_dot (A), theta_p (real signals: Re sum_h c_h e^{2 pi i h tau}),
+        # then Q(tau) = sum_h q_h e^{2 pi i h tau} as its h >= 0 part and the conjugate of its h < 0 part
         P, A = len(p), len(a)
         self._cols = {'rp': slice(0, P), 'rpd': slice(P, 2 * P), 'xi': slice(2 * P, 2 * P + 3),
                       'tau_a': slice(2 * P + 3, 2 * P + 3 + A), 'ra': slice(2 * P + 3 + A, 2 * P + 3 + 2 * A),
@@ -132,7 +132,7 @@ class LimitCycleTrajectory:
         q_neg = np.zeros(H + 1, complex)
         q_neg[1:] = q[::-1][:H]                                    # h = -1, -2, ... (indices n-1, n-2, ...)
         C = np.concatenate([real, q_pos[:, None], np.conj(q_neg)[:, None]], axis=1)
-        # harmonics beyond the last one that matters anywhere (round-off level) are dropped
+        # harmonics beyond the last nonzero one anywhere are dropped
         scale = np.max(np.abs(C), axis=0)
         big = np.flatnonzero(np.any(np.abs(C) > 1e-17 * np.maximum(scale, 1e-300), axis=1))
         self.harmonics = int(big[-1]) if big.size else 0
