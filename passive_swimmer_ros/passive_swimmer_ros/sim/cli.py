@@ -142,7 +142,7 @@ def register(subparsers):
                    help='passive joints on their limit cycle from t = 0 (default: the settled swim, evaluated as '
                         'arrays) or at rest like the node (the transient integrated, slower)')
     p.add_argument('--tolerance', type=float, default=_SIM['tolerance'].default,
-                   help='integration tolerance (--start rest)')
+                   help='integration tolerance (--start rest; spline gaits)')
     p.add_argument('--fourier-order', type=int, default=4, help='harmonics of the optimized drive (default 4)')
     p.add_argument('--joint-limit', type=float, default=2.0, help='joint limit of the optimization (rad, default 2)')
     p.add_argument('--no-clock', action='store_true', help='do not write /clock')
