@@ -212,7 +212,8 @@ def test_middle_driven_symmetric_chain_swims_sideways_only():
 def test_fast_large_drive_limit_cycle_by_continuation_in_the_drive_size():
     """A drive Newton cannot start from the linear guess (the speed optimum of a short-tailed Purcell
     swimmer at the period bound) is solved by continuation in its size, not by ~30 s of shooting;
-    the result maps to itself under one DOP853 period of the exact passive ODE."""
+    the result maps to itself under one DOP853 period of the exact passive ODE.
+    """
     from scipy.integrate import solve_ivp
 
     from passive_swimmer_ros.physics.passive import LimitCycleError, _chain_rhs, linear_passive_samples, passive_cycle
