@@ -64,3 +64,17 @@ def test_optimal_gaits_report_the_papers_g_x(kind, objective, order):
     else:    # the frame never turns far enough (T-link at order 2): the shortfall is reported, not hidden
         assert kind == 'tlink' and order == 2
         assert ev.forward_speed < ev.net_speed
+
+
+@pytest.mark.parametrize('kind,objective,limit', [('purcell', 'speed', 1.5), ('tlink', 'speed', 2.0)])
+def test_optimal_gaits_respect_the_joint_limit_along_the_whole_cycle(kind, objective, limit):
+    """SPEC: |alpha| <= joint_limit along the whole cycle, not only at the optimizer's phases: the
+    drive's own series, evaluated at 2e5 phases, and the passive response (exact limit cycle on twice
+    the phases) stay within it, whatever start phase the gait was shifted to."""
+    res = optimize_gait(make_swimmer(kind), objective, fourier_order=4, joint_limit=limit, waypoints=64)
+    a, _ = fourier.evaluate_at(res.alpha1_coefficients, np.linspace(0, 1, 200001))
+    assert np.abs(a).max() <= limit
+    assert np.abs(a).max() >= limit * (1 - 1e-3)          # still pressed against it (the optimum is there)
+    assert 0.999 < res.extra['joint_limit_scaling'] <= 1.0
+    fine = evaluate_gait(make_swimmer(kind), res.alpha1_coefficients, res.period, waypoints=512)
+    assert fine.max_abs_alpha.max() <= limit * (1 + 1e-9)

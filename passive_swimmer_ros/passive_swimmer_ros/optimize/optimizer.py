@@ -378,8 +378,9 @@ def optimize_passive(swimmer, objective='speed', fourier_order=4, joint_limit=2.
                                   wall_time=time.perf_counter() - t0, seeds=len(seeds))
     c, T = problem.unpack(best)
     n_eval = max(128, problem.n)
-    drives, ev = travel_aligned(swimmer, _drive_dict(swimmer, c), T, frame=frame, waypoints=n_eval)
-    extra = {'corner_period': Tc, 'period_over_corner_period': T / Tc,
+    drives, scale = within_joint_limits(swimmer, _drive_dict(swimmer, c), T, problem.joint_limits, frame, n_eval)
+    drives, ev = travel_aligned(swimmer, drives, T, frame=frame, waypoints=n_eval)
+    extra = {'corner_period': Tc, 'period_over_corner_period': T / Tc, 'joint_limit_scaling': scale,
              **_resolution_check(swimmer, drives, T, None, frame, n_eval, ev, objective)}
     limit = None
     if objective == 'speed':
@@ -457,6 +458,53 @@ def _fast_limit(swimmer, drives, T, log_lower, frame, waypoints, ev) -> dict:
     out['attained_by'] = ('no finite period: the limit T -> 0 of this drive shape (the springs\' share kappa = K T '
                           'vanishes; speed tends to a finite limit, average power grows like 1/T^2)')
     return out
+
+
+LIMIT_CHECK_OVERSAMPLING = 64   # trigonometric interpolation of the samples where the joint limits are checked
+
+
+def _peaks(ev) -> np.ndarray:
+    """Peak |alpha_j| of every joint along the whole cycle.
+
+    The samples' trigonometric interpolant on 64x the phases (FFT zero padding), refined by a
+    parabola through the largest sample and its neighbours (checked against 2e5 direct evaluations
+    of the drive's series: within 1e-8 rad).
+    """
+    r = np.asarray(ev.r, float)
+    n = r.shape[0]
+    m = LIMIT_CHECK_OVERSAMPLING * n
+    X = np.fft.rfft(r, axis=0)
+    if n % 2 == 0:
+        X[-1] *= 0.5          # split the Nyquist term between +- n/2
+    dense = np.abs(np.fft.irfft(X, n=m, axis=0) * (m / n))
+    i = np.argmax(dense, axis=0)
+    cols = np.arange(r.shape[1])
+    y0, y1, y2 = dense[(i - 1) % m, cols], dense[i, cols], dense[(i + 1) % m, cols]
+    den = y0 - 2 * y1 + y2
+    with np.errstate(divide='ignore', invalid='ignore'):
+        peak = np.where(den < 0, y1 - 0.125 * (y2 - y0) ** 2 / den, y1)
+    return np.maximum(peak, y1)
+
+
+def within_joint_limits(swimmer, drives, period, joint_limits, frame=DEFAULT_FRAME, waypoints=128, tries=4):
+    """(drives, scale): the passive gait scaled (every drive series by one factor <= 1) until every
+    joint stays within its limit along the whole cycle, as SPEC asks.
+
+    The optimizer imposes the limits on 3x oversampled phases; between them a drive pressed against
+    its limit overshoots by up to ~1e-3 rad at high orders (order 12: 8e-4), which a time shift of the
+    start (travel_aligned) can move onto a published sample.  The scaling costs ~1e-4 of the figure.
+    """
+    limits = np.broadcast_to(np.asarray(joint_limits, float), (swimmer.joint_count,))
+    total = 1.0
+    for _ in range(tries):
+        ev = evaluate_gait(swimmer, drives, period, frame=frame, waypoints=waypoints)
+        s = float(np.min(limits / np.maximum(_peaks(ev), 1e-300)))
+        if s >= 1.0:
+            break
+        s *= 1 - 1e-9
+        drives = {j: np.asarray(c, float) * s for j, c in drives.items()}
+        total *= s
+    return drives, total
 
 
 RESOLUTION_TOLERANCE = 1e-3   # relative change of the optimum's figure at twice the waypoints that is reported
