@@ -70,7 +70,8 @@ def test_optimal_gaits_report_the_papers_g_x(kind, objective, order):
 def test_optimal_gaits_respect_the_joint_limit_along_the_whole_cycle(kind, objective, limit):
     """SPEC: |alpha| <= joint_limit along the whole cycle, not only at the optimizer's phases: the
     drive's own series, evaluated at 2e5 phases, and the passive response (exact limit cycle on twice
-    the phases) stay within it, whatever start phase the gait was shifted to."""
+    the phases) stay within it, whatever start phase the gait was shifted to.
+    """
     res = optimize_gait(make_swimmer(kind), objective, fourier_order=4, joint_limit=limit, waypoints=64)
     a, _ = fourier.evaluate_at(res.alpha1_coefficients, np.linspace(0, 1, 200001))
     assert np.abs(a).max() <= limit
