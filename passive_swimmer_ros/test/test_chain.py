@@ -77,11 +77,21 @@ def test_driven_work_equals_dissipation_and_spring_work_vanishes(sw, drives):
 
 @pytest.mark.parametrize('sw, drives', [(FOUR, [[0.1, 0.9, 0.4, 0.2, -0.1]]),
                                         (FIVE, [[0, 0.8, 0.0], [0.1, 0.0, 0.7]])], ids=['four', 'five'])
-def test_limit_cycle_matches_long_dop853_transient(sw, drives):
+def test_limit_cycle_is_the_attracting_periodic_orbit_of_the_exact_ode(sw, drives):
+    """The harmonic-balance cycle is, at every sample, one DOP853 period of the exact passive ODE
+    started on it; and it attracts: a 0.2 rad perturbation shrinks every period and the transient
+    lands on the cycle (same facts as an 80-cycle transient from rest, at a tenth of the cost).
+    """
     T = 3.0
+    p = list(sw.passive_joints)
     pc = passive_cycle_from_drives(sw, drives, T, 128)
-    t, r = simulate_chain_transient(sw, drives, T, cycles=80, points_per_cycle=128, rtol=1e-12, atol=1e-14)
-    np.testing.assert_allclose(r[-129:-1][:, list(sw.passive_joints)], pc.passive, atol=1e-8)
+    y0 = pc.passive[0]
+    _, r = simulate_chain_transient(sw, drives, T, cycles=1, passive_0=y0, points_per_cycle=128, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(r[:-1][:, p], pc.passive, atol=1e-10)
+    _, r = simulate_chain_transient(sw, drives, T, cycles=8, passive_0=y0 + 0.2, points_per_cycle=1, rtol=1e-11,
+                                    atol=1e-13)
+    d = np.abs(r[:, p] - y0).max(axis=1)          # distance from the cycle at each period boundary
+    assert np.all(np.diff(d) < 0) and d[-1] < 1e-8
 
 
 def test_linear_prediction_error_falls_like_amplitude_squared_two_passive_joints():
