@@ -170,7 +170,7 @@ def plot_convergence(results, path, dpi=130):
 
 
 def _cmd(args):
-    from ..cli_contract import Failure
+    from ..cli_contract import Failure, jsonable, print_json
     kinds = SWIMMERS if args.swimmer == 'both' else (args.swimmer,)
     orders = tuple(args.orders)
     say = None if args.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
@@ -182,11 +182,11 @@ def _cmd(args):
         with open(args.jsonl, 'w') as f:
             for d in out:
                 for r in d['rows']:
-                    f.write(json.dumps(r) + '\n')
+                    f.write(json.dumps(jsonable(r), allow_nan=False) + '\n')
     if args.png:
         plot_convergence(out, args.png)
     if args.json:
-        print(json.dumps(out[0] if len(out) == 1 else {'swimmers': out}, indent=2))
+        print_json(out[0] if len(out) == 1 else {'swimmers': out})
     else:
         for d in out:
             print(f"{d['swimmer']}: order  speed [BL/s]  period [s]")

@@ -180,9 +180,9 @@ def plot_fronts(results, path, dpi=130):
 
 
 def _cmd_pareto(args):
-    import json
     import sys
 
+    from ..cli_contract import print_json
     from ..physics import make_swimmer
     from .efficiency_limit import efficiency_supremum
     kinds = ('purcell', 'tlink') if args.swimmer == 'both' else (args.swimmer,)
@@ -201,7 +201,7 @@ def _cmd_pareto(args):
     if args.png:
         plot_fronts(out, args.png)
     if args.json:
-        print(json.dumps(out[0] if len(out) == 1 else {'swimmers': out}, indent=2))
+        print_json(out[0] if len(out) == 1 else {'swimmers': out})
     else:
         for d in out:
             print(f"{d['swimmer']}: speed  efficiency(passive)  efficiency(fully actuated)  period(passive)")
