@@ -378,16 +378,16 @@ def optimize_passive(swimmer, objective='speed', fourier_order=4, joint_limit=2.
                                   wall_time=time.perf_counter() - t0, seeds=len(seeds))
     c, T = problem.unpack(best)
     n_eval = max(128, problem.n)
-    drives, scale = within_joint_limits(swimmer, _drive_dict(swimmer, c), T, problem.joint_limits, frame, n_eval)
-    drives, ev = travel_aligned(swimmer, drives, T, frame=frame, waypoints=n_eval)
+    drives, scale, ev = within_joint_limits(swimmer, _drive_dict(swimmer, c), T, problem.joint_limits, frame, n_eval)
+    drives, ev = travel_aligned(swimmer, drives, T, frame=frame, waypoints=n_eval, evaluation=ev)
     extra = {'corner_period': Tc, 'period_over_corner_period': T / Tc, 'joint_limit_scaling': scale,
              **_resolution_check(swimmer, drives, T, None, frame, n_eval, ev, objective)}
     limit = None
     if objective == 'speed':
-        extra.update(_fast_limit(swimmer, drives, T, lower, frame, max(128, waypoints), ev))
+        extra.update(_fast_limit(swimmer, drives, T, lower, frame, n_eval, ev))
         limit = extra.get('speed_supremum')
     if objective == 'efficiency':
-        ev2 = evaluate_gait(swimmer, drives, 2 * T, frame=frame, waypoints=max(128, waypoints))
+        ev2 = evaluate_gait(swimmer, drives, 2 * T, frame=frame, waypoints=n_eval)
         extra['efficiency_gain_at_double_period'] = ev2.efficiency / ev.efficiency - 1
         extra['continuation'] = stages
         last = stages[-1] if stages else {}
@@ -413,15 +413,17 @@ def optimize_passive(swimmer, objective='speed', fourier_order=4, joint_limit=2.
                               wall_time=wall, seeds=len(seeds), extra=extra, converged=converged)
 
 
-def travel_aligned(swimmer, drives, period, prescribed=None, frame=DEFAULT_FRAME, waypoints=128):
+def travel_aligned(swimmer, drives, period, prescribed=None, frame=DEFAULT_FRAME, waypoints=128, evaluation=None):
     """(drives, evaluation) of the gait started at the phase where it travels along the frame's x axis.
+
+    ``evaluation``: the gait's evaluation with these arguments, if the caller has it already.
 
     The optimizers maximise the net translation |g_xy| (independent of where the cycle starts);
     the paper's g_x is the same number once the cycle starts at that phase (travel_aligned_phase),
     so reported forward and net speeds agree.  A time shift of every joint's series changes
     nothing physical; the passive joints' limit cycle shifts with the drive.
     """
-    ev = evaluate_gait(swimmer, drives, period, prescribed, frame=frame, waypoints=waypoints)
+    ev = evaluation or evaluate_gait(swimmer, drives, period, prescribed, frame=frame, waypoints=waypoints)
     delta = travel_aligned_phase(ev)
     if delta == 0.0:
         return drives, ev
@@ -487,8 +489,8 @@ def _peaks(ev) -> np.ndarray:
 
 
 def within_joint_limits(swimmer, drives, period, joint_limits, frame=DEFAULT_FRAME, waypoints=128, tries=4):
-    """(drives, scale): the passive gait scaled (every drive series by one factor <= 1) until every
-    joint stays within its limit along the whole cycle, as SPEC asks.
+    """(drives, scale, evaluation of the returned drives): the passive gait scaled (every drive series
+    by one factor <= 1) until every joint stays within its limit along the whole cycle, as SPEC asks.
 
     The optimizer imposes the limits on 3x oversampled phases; between them a drive pressed against
     its limit overshoots by up to ~1e-3 rad at high orders (order 12: 8e-4), which a time shift of the
@@ -496,18 +498,25 @@ def within_joint_limits(swimmer, drives, period, joint_limits, frame=DEFAULT_FRA
     """
     limits = np.broadcast_to(np.asarray(joint_limits, float), (swimmer.joint_count,))
     total = 1.0
+    ev = evaluate_gait(swimmer, drives, period, frame=frame, waypoints=waypoints)
     for _ in range(tries):
-        ev = evaluate_gait(swimmer, drives, period, frame=frame, waypoints=waypoints)
         s = float(np.min(limits / np.maximum(_peaks(ev), 1e-300)))
         if s >= 1.0:
             break
         s *= 1 - 1e-9
         drives = {j: np.asarray(c, float) * s for j, c in drives.items()}
         total *= s
-    return drives, total
+        ev = evaluate_gait(swimmer, drives, period, frame=frame, waypoints=waypoints)
+    return drives, total, ev
 
 
 RESOLUTION_TOLERANCE = 1e-3   # relative change of the optimum's figure at twice the waypoints that is reported
+
+
+def _resolution_entry(waypoints, doubled, figure, value, doubled_value) -> dict:
+    """The ``resolution_check`` of a result: its figure on ``waypoints`` phases and on twice as many."""
+    return {'resolution_check': {'waypoints': int(waypoints), 'doubled_waypoints': int(doubled), 'figure': figure,
+                                 'relative_change': float(abs(doubled_value / value - 1)) if value else float('nan')}}
 
 
 def _resolution_check(swimmer, drives, period, prescribed, frame, waypoints, ev, objective) -> dict:
@@ -515,9 +524,7 @@ def _resolution_check(swimmer, drives, period, prescribed, frame, waypoints, ev,
     n2 = min(2 * waypoints, MAX_WAYPOINTS)
     ev2 = evaluate_gait(swimmer, drives, period, prescribed, frame=frame, waypoints=n2)
     key = 'efficiency' if objective == 'efficiency' else 'net_speed'
-    a, b = getattr(ev, key), getattr(ev2, key)
-    return {'resolution_check': {'waypoints': int(waypoints), 'doubled_waypoints': int(n2), 'figure': key,
-                                 'relative_change': float(abs(b / a - 1)) if a else float('nan')}}
+    return _resolution_entry(waypoints, n2, key, getattr(ev, key), getattr(ev2, key))
 
 
 def _resolution_note(extra) -> str:
@@ -599,14 +606,13 @@ def optimize_fully_actuated(swimmer, fourier_order=4, joint_limit=2.0, frame=DEF
     series = {j + 1: cr[j] for j in range(J)}
     drives = {k: v for k, v in series.items() if k - 1 in swimmer.driven_joints}
     prescribed = {k: v for k, v in series.items() if k - 1 not in swimmer.driven_joints}
-    drives, ev = travel_aligned(swimmer, drives, T, prescribed, frame=frame, waypoints=max(128, waypoints))
+    drives, ev = travel_aligned(swimmer, drives, T, prescribed, frame=frame, waypoints=max(128, problem.n))
     cr = ev.coefficients
     eta2 = float(o['f'])
     g = o['g']
     fine = FullyActuatedProblem(swimmer, fourier_order=order, waypoints=min(2 * problem.n, MAX_WAYPOINTS), frame=frame,
                                 joint_limit=joint_limit, zero_net_rotation=zero_net_rotation)
-    extra = {'resolution_check': {'waypoints': problem.n, 'doubled_waypoints': fine.n, 'figure': '|g|/s',
-                                  'relative_change': float(abs(fine.evaluate(best)['f'] / eta2 - 1))},
+    extra = {**_resolution_entry(problem.n, fine.n, '|g|/s', eta2, fine.evaluate(best)['f']),
              'displacement_per_path_length': eta2, 'g_x': float(np.hypot(g[0], g[1])),
              'net_translation': float(np.hypot(g[0], g[1])), 'g_x_signed': float(g[0]),
              'image_frame': problem.frame.name, 's': float(s),
