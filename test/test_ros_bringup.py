@@ -74,3 +74,43 @@ def test_bringup_table_and_ctrl_c(tmp_path):
     assert r.returncode == 2 and 'Traceback' not in r.stderr
     assert 'argument --stiffness: stiffness must be a number >= 1e-06' in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1, r.stderr
+
+
+def test_bringup_swims_a_saved_gait_without_the_optimizer(tmp_path):
+    """--gait FILE: no optimizer starts; the simulator swims the file's drive, whose prediction is the
+    in-process evaluation of the same drive (an independent path: no ROS, no gait message).
+    """
+    from passive_swimmer_ros.physics import evaluate_chain, make_swimmer
+    gait = tmp_path / 'gait.json'
+    drive = [0.0, 1.0, 0.0, 0.0, 0.3]
+    gait.write_text(json.dumps({'period': 1.6, 'drive_coefficients': {'1': drive}}))
+    out = tmp_path / 'run'
+    domain = new_domain()
+    t0 = time.monotonic()
+    r = subprocess.run(BRINGUP + ['--gait', str(gait), '--output', str(out), '--domain-id', str(domain),
+                                  '--cycles', '4', '--no-gif', '--json'],
+                       capture_output=True, text=True, timeout=120, env=ros_environment(domain), cwd=str(ROOT))
+    wall = time.monotonic() - t0
+    assert r.returncode == 0, r.stdout + r.stderr
+    s = json.loads(r.stdout)
+    assert 'gait_optimizer' not in s['exit_codes'] and s['exit_codes'] == {k: 0 for k in s['exit_codes']}
+    assert s['gait_file'] == str(gait) and s['objective'] is None and s['optimization_wall_time'] == 0.0
+    ev = evaluate_chain(make_swimmer('purcell'), drive, 1.6, waypoints=128)
+    sim = s['simulation']
+    assert sim['cycles'] == 4
+    assert sim['predicted_forward_speed'] == pytest.approx(ev.forward_speed, rel=1e-6)
+    assert sim['cycle_speeds'][-1] == pytest.approx(ev.speed, rel=2e-3)     # the transient has all but decayed
+    assert s['bag'] and s['bag']['finalised'] and s['bag']['topics'].get('/bringup/gait') == 1
+    assert wall < 60
+
+    for argv, why in (([str(tmp_path / 'missing.json')], 'no such file'),
+                      ([str(gait), '--goal', '1,1'], 'do not go together')):
+        t0 = time.monotonic()
+        r = subprocess.run(BRINGUP + ['--gait'] + argv, capture_output=True, text=True, timeout=60,
+                           env=ros_environment(domain))
+        assert r.returncode == 2 and why in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+        assert time.monotonic() - t0 < 10
+    gait.write_text(json.dumps({'period': 1.6, 'drive_coefficients': {'2': drive}}))
+    r = subprocess.run(BRINGUP + ['--gait', str(gait)], capture_output=True, text=True, timeout=60,
+                       env=ros_environment(domain))
+    assert r.returncode == 2 and 'drives joint(s) 2' in r.stderr and len(r.stderr.strip().splitlines()) == 1

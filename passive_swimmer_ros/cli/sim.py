@@ -14,8 +14,6 @@ from __future__ import annotations
 
 import sys
 
-import numpy as np
-
 from ..parameters import SIMULATOR_PARAMS
 
 _SIM = {s.name: s for s in SIMULATOR_PARAMS}
@@ -49,22 +47,13 @@ def cached_optimum(sw, args, say, **settings):
 
 def _drive_trajectory(sw, saved):
     """(gait, /gait trajectory) of a saved gait: its driven joints sampled uniformly over one period."""
-    from ..physics import fourier
     from ..physics.gait_input import GaitError, gait_from_samples
-    joints = saved.joints()
-    order = max((c.size - 1) // 2 for c in saved.drives.values())
-    n = max(64, 4 * order + 4)
-    t = np.arange(n) / n * saved.period
-    a = np.empty((n, len(joints)))
-    da = np.empty((n, len(joints)))
-    for i, j in enumerate(joints):
-        a[:, i], da[:, i] = fourier.evaluate_at(saved.drives[j], t / saved.period)
-    names = [f'alpha{j}' for j in joints]
+    names, t, a, da = saved.samples()
     try:
         gait = gait_from_samples(names, t, a, swimmer=sw)
     except GaitError as exc:
         raise ValueError(f'--gait {saved.source}: {exc}') from None
-    return gait, (names, t, a, da / saved.period)
+    return gait, (names, t, a, da)
 
 
 def cmd_simulate(args) -> int:

@@ -4,7 +4,8 @@ Starts gait_optimizer, swimmer_simulator (its ``gait`` remapped to the optimizer
 ``gait_optimizer/optimal_gait``), bag_recorder and with ``--foxglove`` foxglove_server (on
 127.0.0.1, ``--foxglove-port``) as child processes on loopback
 (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, a ROS_DOMAIN_ID of its own unless ROS_DOMAIN_ID is
-set), asks for the optimal gait, lets the simulator swim ``--cycles`` whole cycles, stops the
+set), asks for the optimal gait (or, with ``--gait FILE``, publishes a saved gait on ``/bringup/gait``
+and starts no optimizer), lets the simulator swim ``--cycles`` whole cycles, stops the
 children cleanly (SIGINT, then wait; the recorder last so the bag is finalised) and prints
 predicted vs simulated speed, power and efficiency and where the outputs are:
 
@@ -31,6 +32,7 @@ from passive_swimmer_ros.nodes.environment import ros_environment, session_domai
 from passive_swimmer_ros.parameter_spec import ParamSpec, definition_text
 from passive_swimmer_ros.parameters import FOXGLOVE_PARAMS, OPTIMIZER_PARAMS, SIMULATOR_PARAMS, swimmer_label
 
+GAIT_TOPIC = '/bringup/gait'    # --gait FILE: the saved gait, latched, the simulator's ``gait``
 OBJECTIVES = {'speed': 'optimize_speed', 'efficiency': 'optimize_efficiency',
               'fully-actuated': 'optimize_fully_actuated'}
 RECORDED_TOPICS = ['/joint_states', '/pose', '/odom', '/markers', '/gait_optimizer/optimal_gait',
@@ -137,7 +139,17 @@ def parse_args(argv):
     ap.add_argument('--goal', default=None, metavar='X,Y[,HEADING]',
                     help='swim to this goal (world frame, BL; heading in rad) with the navigator and the gait library '
                          'instead of optimizing (the optimizer is not started; --objective and --cycles do not apply)')
+    ap.add_argument('--gait', default=None, metavar='FILE',
+                    help='swim this saved gait (JSON / YAML with period and drive_coefficients, as '
+                         '`passive-swimmer optimize --json` or the optimum cache writes) instead of optimizing '
+                         '(the optimizer is not started; --objective does not apply)')
     a = ap.parse_args(argv)
+    a.saved_gait = None
+    if a.gait is not None:
+        if a.goal is not None:
+            ap.error('--gait and --goal do not go together (a goal is swum with the gait library)')
+        a.gait = str(Path(a.gait).expanduser().resolve())
+        a.saved_gait = _saved_gait(a.gait, a.swimmer, a.stiffness, ap)
     if a.goal is not None:
         from passive_swimmer_ros.cli.navigation import _goal
         from passive_swimmer_ros.parameters import NAVIGATOR_PARAMS
@@ -155,6 +167,18 @@ def parse_args(argv):
     if a.domain_id is not None and not (0 <= a.domain_id <= 232):
         ap.error(f'--domain-id must be in 0..232 (got {a.domain_id})')
     return a
+
+
+def _saved_gait(path: str, swimmer: str, stiffness: float, ap):
+    """The --gait file read and checked against the swimmer (a refusal names the reason: exit 2)."""
+    from passive_swimmer_ros.optimize.cache import read_gait_file
+    from passive_swimmer_ros.parameters import model_from
+    values = {name: spec.default for name, spec in OPTIMIZER_SPEC.items()}
+    values.update(swimmer=swimmer, stiffness=stiffness)
+    try:
+        return read_gait_file(path, model_from(values))
+    except ValueError as exc:
+        ap.error(' '.join(str(exc).split()))
 
 
 def _domain(args) -> int:
@@ -243,20 +267,23 @@ class Bringup:
         a = self.args
         model = _model_args(a.swimmer, a.stiffness)
         if not a.no_record:
-            topics = '[' + ', '.join(f"'{t}'" for t in RECORDED_TOPICS) + ']'
+            recorded = RECORDED_TOPICS + ([GAIT_TOPIC] if a.saved_gait else [])
+            topics = '[' + ', '.join(f"'{t}'" for t in recorded) + ']'
             self.children['bag_recorder'] = Child('bag_recorder', 'passive_swimmer_ros.nodes.bag_recorder',
                                                   ['-p', f'output:={self.bag_dir}', '-p', f'topics:={topics}'],
                                                   self.env, self.logs)
-        self.children['gait_optimizer'] = Child(
-            'gait_optimizer', 'passive_swimmer_ros.nodes.gait_optimizer',
-            model + ['-p', f'frame:={a.frame}', '-p', f'fourier_order:={a.fourier_order}',
-                     '-p', f'joint_limit:={float(a.joint_limit)!r}'], self.env, self.logs)
+        if a.saved_gait is None:
+            self.children['gait_optimizer'] = Child(
+                'gait_optimizer', 'passive_swimmer_ros.nodes.gait_optimizer',
+                model + ['-p', f'frame:={a.frame}', '-p', f'fourier_order:={a.fourier_order}',
+                         '-p', f'joint_limit:={float(a.joint_limit)!r}'], self.env, self.logs)
         self.children['swimmer_simulator'] = Child(
             'swimmer_simulator', 'passive_swimmer_ros.nodes.swimmer_simulator',
             model + ['-p', f'real_time_factor:={float(a.real_time_factor)!r}', '-p', f'max_cycles:={a.cycles}',
                      '-p', 'publish_clock:=true',      # stamps = simulation time (for the bag's analysis)
                      '-p', f'rate:={float(a.rate)!r}', '-p', f'frame:={a.frame}',
-                     '-r', 'gait:=gait_optimizer/optimal_gait'], self.env, self.logs)
+                     '-r', f'gait:={GAIT_TOPIC if a.saved_gait else "gait_optimizer/optimal_gait"}'],
+            self.env, self.logs)
         if a.foxglove:
             self.children['foxglove_server'] = Child(
                 'foxglove_server', 'passive_swimmer_ros.nodes.foxglove_server',
@@ -342,11 +369,12 @@ class Bringup:
         self.node.create_subscription(DiagnosticStatus, '/gait_optimizer/summary', opt_summary.append, LATCHED_QOS)
         self.node.create_subscription(DiagnosticStatus, '/swimmer_simulator/status', sim_status.append, LATCHED_QOS)
         self.node.create_subscription(String, '/gait_optimizer/progress', progress.append, STREAM_QOS)
-        cli = self.node.create_client(Trigger, f'/gait_optimizer/{OBJECTIVES[a.objective]}')
-        if not self.spin_until(cli.service_is_ready, 60, 'starting'):
-            raise BringupError('gait_optimizer service did not appear within 60 s')
-        if not self.spin_until(lambda: self.node.count_subscribers('/gait_optimizer/optimal_gait') >= 1 and sim_status,
-                               60, 'starting'):
+        gait_topic = GAIT_TOPIC if a.saved_gait else '/gait_optimizer/optimal_gait'
+        if a.saved_gait is None:
+            cli = self.node.create_client(Trigger, f'/gait_optimizer/{OBJECTIVES[a.objective]}')
+            if not self.spin_until(cli.service_is_ready, 60, 'starting'):
+                raise BringupError('gait_optimizer service did not appear within 60 s')
+        if not self.spin_until(lambda: self.node.count_subscribers(gait_topic) >= 1 and sim_status, 60, 'starting'):
             raise BringupError('swimmer_simulator did not come up within 60 s')
         if 'bag_recorder' in self.children:
             def recording():
@@ -354,6 +382,8 @@ class Bringup:
                 return any(i.node_name == 'bag_recorder' for i in infos)
             if not self.spin_until(recording, 30, 'starting the recorder'):
                 self.say('bag recorder is not subscribed to /joint_states after 30 s: recording may be incomplete')
+        if a.saved_gait is not None:
+            return self._swim_saved_gait(sim_status, t_start)
         self.say(f'optimizing the {a.objective} gait of the {swimmer_label(vars(a))} swimmer '
                  f'(k = {a.stiffness:g}) ...')
         t_opt = time.monotonic()
@@ -373,11 +403,30 @@ class Bringup:
         if not res.success:
             raise BringupError(f'optimization failed: {res.message}')
         self.say(f'optimizer: {res.message}')
-        seq = lambda s: int(_num(_status_values(s).get('sequence'), 0))  # noqa: E731
         if not self.spin_until(lambda: opt_summary and any(s.level == DiagnosticStatus.OK for s in opt_summary),
                                10, 'reading the summary'):
             raise BringupError('no ~/summary from the optimizer')
         opt = _status_values([s for s in opt_summary if s.level == DiagnosticStatus.OK][-1])
+        return self._swim(opt, res.message, t_opt, sim_status, t_start)
+
+    def _swim_saved_gait(self, sim_status, t_start) -> dict:
+        """--gait FILE: publish the saved gait (latched) to the simulator and swim it."""
+        from trajectory_msgs.msg import JointTrajectory
+
+        from passive_swimmer_ros.nodes.qos import LATCHED_QOS
+        from passive_swimmer_ros.nodes.optimize_interface import joint_trajectory
+        saved = self.args.saved_gait
+        names, t, r, r_dot = saved.samples()
+        pub = self.node.create_publisher(JointTrajectory, GAIT_TOPIC, LATCHED_QOS)
+        pub.publish(joint_trajectory(names, t, r, r_dot, saved.period, self.node.get_clock().now().to_msg()))
+        message = f'gait from {saved.source} (not optimized): period {saved.period:.6g} s'
+        self.say(message)
+        return self._swim({'period': saved.period, 'gait_file': saved.source}, message, 0.0, sim_status, t_start)
+
+    def _swim(self, opt, message, t_opt, sim_status, t_start) -> dict:
+        """Wait for ``--cycles`` whole cycles of the simulator, stop the nodes and summarise."""
+        a = self.args
+        seq = lambda s: int(_num(_status_values(s).get('sequence'), 0))  # noqa: E731
         period = _num(opt.get('period'))
         rtf = a.real_time_factor
         expect = a.cycles * period / rtf if rtf > 0 else a.cycles * period / 200.0
@@ -397,7 +446,7 @@ class Bringup:
         self.close_ros()
         self.node = None
         codes = self.stop_children()
-        return self.summarise(opt, sim, res.message, t_opt, time.monotonic() - t_start, codes)
+        return self.summarise(opt, sim, message, t_opt, time.monotonic() - t_start, codes)
 
     # ------------------------------------------------------------------ summary
     def summarise(self, opt, sim, message, t_opt, wall, codes) -> dict:
@@ -413,7 +462,8 @@ class Bringup:
         bag = self._bag_info()
         gif = self._swim_gif(bag)
         summary = {
-            'swimmer': a.swimmer, 'objective': a.objective, 'stiffness': a.stiffness, 'frame': a.frame,
+            'swimmer': a.swimmer, 'objective': None if a.saved_gait else a.objective, 'gait_file': a.gait,
+            'stiffness': a.stiffness, 'frame': a.frame,
             'cycles': a.cycles, 'real_time_factor': a.real_time_factor, 'rate': a.rate,
             'domain_id': self.domain, 'optimizer_message': message, 'optimization_wall_time': t_opt,
             'wall_time': wall, 'optimizer': optimizer, 'simulation': simulated, 'bag': bag,
@@ -459,9 +509,12 @@ class Bringup:
 def print_table(s: dict):
     o, m = s['optimizer'], s['simulation']
     fa = s['objective'] == 'fully-actuated'
-    print(f"passive swimmer bring-up: {swimmer_label(s)}, {s['objective']}-optimal gait, stiffness {s['stiffness']:g}, "
-          f"frame {s['frame']}")
-    print(f"  optimizer: {s['optimizer_message']}  [{s['optimization_wall_time']:.2f} s]")
+    what = f"gait {s['gait_file']}" if s.get('gait_file') else f"{s['objective']}-optimal gait"
+    print(f"passive swimmer bring-up: {swimmer_label(s)}, {what}, stiffness {s['stiffness']:g}, frame {s['frame']}")
+    if s.get('gait_file'):
+        print(f"  gait: {s['optimizer_message']}")
+    else:
+        print(f"  optimizer: {s['optimizer_message']}  [{s['optimization_wall_time']:.2f} s]")
     cyc = m.get('mean_over_cycles') or []
     label = f'simulated (cycles {cyc[0]}-{cyc[-1]})' if len(cyc) > 1 else 'simulated'
     print(f"  {'':22s}{'predicted':>14s}  {label:>24s}  {'difference':>10s}")

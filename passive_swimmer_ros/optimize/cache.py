@@ -326,6 +326,21 @@ class SavedGait:
     def joints(self) -> tuple:
         return tuple(sorted(self.drives))
 
+    def samples(self):
+        """(names, t, alpha, alpha_dot): the driven joints sampled uniformly over one period (n >= 64 and
+        >= 4 order + 4, exact samples of the Fourier series), as a gait trajectory publishes them.
+        """
+        from ..physics import fourier
+        joints = self.joints()
+        order = max((c.size - 1) // 2 for c in self.drives.values())
+        n = max(64, 4 * order + 4)
+        t = np.arange(n) / n * self.period
+        a = np.empty((n, len(joints)))
+        da = np.empty((n, len(joints)))
+        for i, j in enumerate(joints):
+            a[:, i], da[:, i] = fourier.evaluate_at(self.drives[j], t / self.period)
+        return [f'alpha{j}' for j in joints], t, a, da / self.period
+
 
 def read_gait_file(path, swimmer=None) -> SavedGait:
     """The gait of a JSON / YAML file, as ``passive-swimmer optimize --json`` writes it (and a cache entry is).
