@@ -33,6 +33,8 @@
     initial_shape: []
     # A new gait is blended in over this time (s, C2 smooth) from the running one. Allowed: a number >= 0 and <= 10000.
     transition_time: 1.0
+    # When a new gait takes over a running one: nearest_phase (at once, joining at the phase whose angles and rates are closest to the running drive's) or cycle_boundary (at the running gait's next phase 0, the new gait from its own phase 0: the switch of the offline navigator); either way blended over transition_time. Allowed: one of nearest_phase, cycle_boundary.
+    gait_switch: nearest_phase
     # Stop (hold, stop publishing) after this many whole cycles of the current gait; 0 = run forever.  A new gait or ~/reset restarts. Allowed: an integer >= 0 and <= 1e+09.
     max_cycles: 0
     # Body frame of the per-cycle displacement and speed in ~/status (compare with the optimizer in the same frame). Allowed: one of middle, com-mean, min-perturbation.

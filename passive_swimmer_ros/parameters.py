@@ -184,6 +184,11 @@ SIMULATOR_PARAMS: tuple[ParamSpec, ...] = MODEL_PARAMS + (
               lo=-math.pi, hi=math.pi, min_length=0, max_length=MAX_LINKS - 1),
     ParamSpec('transition_time', 1.0, 'A new gait is blended in over this time (s, C2 smooth) '
               'from the running one.', 'double', lo=0.0, hi=1e4),
+    ParamSpec('gait_switch', 'nearest_phase', 'When a new gait takes over a running one: nearest_phase (at once, '
+              'joining at the phase whose angles and rates are closest to the running drive\'s) or '
+              'cycle_boundary (at the running gait\'s next phase 0, the new gait from its own phase 0: the '
+              'switch of the offline navigator); either way blended over transition_time.', 'string',
+              choices=('nearest_phase', 'cycle_boundary')),
     ParamSpec('max_cycles', 0, 'Stop (hold, stop publishing) after this many whole cycles of the '
               'current gait; 0 = run forever.  A new gait or ~/reset restarts.', 'int', lo=0, hi=10 ** 9),
     replace(find(OPTIMIZER_PARAMS, 'frame'), description='Body frame of the per-cycle displacement and speed in '

@@ -118,6 +118,47 @@ def test_a_new_gait_is_blended_in_and_its_cycles_counted_from_its_phase_0():
     assert swim.cycle.n >= 2
 
 
+def test_gait_switch_cycle_boundary_holds_a_new_gait_until_the_running_gaits_phase_0():
+    """gait_switch cycle_boundary: a gait sent mid-cycle takes over at the running gait's next phase 0,
+    from its own phase 0, blended (angles and rates continuous), the passive joint's state carried over
+    and the output grid unchanged; until then the old drive runs exactly.
+    """
+    swim, _, log = new_swim(transition_time=0.5, gait_switch='cycle_boundary')
+    T = 3.0                                 # the loop's batches (20 s flat out) end mid-cycle
+    swim.submit_gait('a', gait_maker(period=T))
+    run(swim, 1.3 * T)
+    t0 = swim.t_now()
+    t_b = T * np.ceil(t0 / T)
+    assert t_b - t0 > 0.1
+    swim.submit_gait('b', gait_maker(0.5 * DRIVE, period=1.0))
+    swim.handle_requests()
+    assert swim.gait.period == T and swim.pending[1] == pytest.approx(t_b)
+    assert swim.status()[2]['next_gait_at'] == pytest.approx(t_b) and log.said('gait queued')
+    run(swim, t_b - 0.05)
+    assert swim.gait.period == T and swim.t_now() < t_b               # the batch stopped before the switch
+    t = np.linspace(t0, t_b - 1e-3, 5)
+    assert np.allclose(swim.outputs(t)['alpha'][:, 0], fourier.evaluate_at(DRIVE, t / T)[0], atol=1e-12)
+    times, _ = swim.next_batch()                                         # the switch
+    assert times[0] >= t_b - 1e-9 and swim.gait.period == 1.0 and swim.pending is None
+    assert swim.cycle.t_start == pytest.approx(t_b, abs=1e-12) and swim.drive.t_start == pytest.approx(t_b)
+    assert (swim.grid_t0 * 50) % 1 == pytest.approx(0, abs=1e-9)           # the output grid goes on
+    out = swim.outputs(np.array([t_b - 1e-7, t_b + 1e-7]))
+    assert abs(out['alpha'][1, 0] - out['alpha'][0, 0]) < 1e-6          # the driven angle and rate continuous
+    assert abs(out['alpha_dot'][1, 0] - out['alpha_dot'][0, 0]) < 1e-4
+    assert abs(out['alpha'][1, 1] - out['alpha'][0, 1]) < 1e-6          # the passive state carried over
+    t = np.array([t_b + 0.6, t_b + 1.2])                                 # after the 0.5 s blend: the new gait
+    assert np.allclose(swim.outputs(t)['alpha'][:, 0], fourier.evaluate_at(0.5 * DRIVE, (t - t_b) / 1.0)[0],
+                       atol=1e-12)
+    swim.outputs(times)
+    swim.advance(times)
+    swim.submit_gait('c', gait_maker(period=T))                           # held, then a reset starts it
+    swim.handle_requests()
+    assert swim.pending is not None
+    swim.request(Reset())
+    swim.handle_requests()
+    assert swim.pending is None and swim.gait.period == T and swim.state == 'running'
+
+
 def test_reset_restarts_from_the_initial_pose_and_shape():
     swim, _, log = new_swim(initial_pose=[1.0, 2.0, 0.5], initial_shape=[0.0, 0.3])
     swim.submit_gait('a', gait_maker())

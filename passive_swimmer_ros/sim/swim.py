@@ -149,6 +149,7 @@ class Swim:
         self.gait: Gait | None = None
         self.drive: Drive | None = None
         self.prediction: dict = {}
+        self.pending: tuple | None = None   # gait_switch cycle_boundary: (gait, t_switch, prediction)
         self.cycle: CycleLog | None = None
         self.state = 'waiting'
         self.last_reason = ''
@@ -225,11 +226,16 @@ class Swim:
         while self._requests:
             req = self._requests.popleft()
             if isinstance(req, NewGait):
+                if self._defer(req.gait):
+                    continue
+                self.pending = None
                 self._start_gait(req.gait)
             elif isinstance(req, PredictionReady):
                 if req.gait is self.gait:
                     self.prediction = req.prediction
                     self.on_status(OK)
+                elif self.pending is not None and req.gait is self.pending[0]:
+                    self.pending = (*self.pending[:2], req.prediction)
             elif isinstance(req, GaitRejected):
                 self.last_reason = f'gait rejected: {req.reason}'
                 self.on_status(WARN)
@@ -237,6 +243,28 @@ class Swim:
                 self.reset()
             elif isinstance(req, ParamsChanged):
                 self.apply_params(req.changed, on_params)
+
+    def _defer(self, gait: Gait) -> bool:
+        """gait_switch cycle_boundary: hold a gait that would take over a running one until the running
+        gait's next phase 0 (next_batch starts it there); True if held.
+        """
+        if self.params.get('gait_switch') != 'cycle_boundary' or self.state != 'running' or self.drive is None \
+                or self.sim is None:
+            return False
+        t_switch = self.drive.first_boundary(self.t_now())
+        self.pending = (gait, t_switch, {})
+        self.log.info(f'gait queued: it takes over at t = {t_switch:.6g} s, the running gait\'s next phase 0')
+        return True
+
+    def _switch_due(self, times):
+        """The output times before a held gait's switch; the gait is started once no output before it is left."""
+        gait, t_switch, prediction = self.pending
+        if times[0] < t_switch - 1e-9:
+            return times[times < t_switch - 1e-9]
+        self.pending = None
+        self._start_gait(gait, at=t_switch)
+        self.prediction = prediction
+        return times
 
     def wait(self, timeout: float) -> None:
         """Sleep until a request (or ``timeout`` s)."""
@@ -263,7 +291,14 @@ class Swim:
         self.state = 'failed'
         self.last_reason = f'simulation failed: {reason}'
         self.sim = None
+        self._adopt_pending()
         self.on_status(ERROR)
+
+    def _adopt_pending(self) -> None:
+        """A gait held for a cycle boundary becomes the current gait (a reset or a failure ends the cycle)."""
+        if self.pending is not None:
+            self.gait, self.prediction = self.pending[0], self.pending[2]
+            self.pending = None
 
     def t_now(self) -> float:
         return self.t_last if self.t_last is not None else 0.0
@@ -288,6 +323,8 @@ class Swim:
             t_target = (now_ns - self.origin_ns) * 1e-9
         k = self.k_next + np.arange(Pacer.batch_size(rate, rtf, external))
         times = self.grid_t0 + k / rate
+        if self.pending is not None:
+            times = self._switch_due(times)
         if self.t_finish is not None:
             times = times[times <= self.t_finish + 1e-9]
         if external:
@@ -333,7 +370,10 @@ class Swim:
                           tolerance=p['tolerance'], integrator=p['integrator'],
                           budget=p['integration_budget'], should_stop=self.should_stop)
 
-    def _start_gait(self, gait: Gait):
+    def _start_gait(self, gait: Gait, at: float | None = None):
+        """Run ``gait`` from now (or, held for a cycle boundary, from its phase 0 at ``at``, the output grid
+        going on unchanged).
+        """
         p = self.params
         first = self.sim is None and self.t_last is None
         resumed = self.state != 'running'
@@ -350,6 +390,10 @@ class Swim:
             self.grid_t0, self.k_next = 0.0, 0
             self.drive = Drive(gait, t0)
             self.wall_start, self.sim_start = time.monotonic(), 0.0
+        elif at is not None:
+            t0 = float(at)
+            self.drive = Drive(gait, t0, previous=self.drive.simplify(t0), transition=p['transition_time'])
+            self.wall_start, self.sim_start = time.monotonic(), self.t_now()
         else:
             t0 = self.t_now()
             if self.state == 'finished' or self.drive is None:
@@ -381,6 +425,7 @@ class Swim:
             return
         t0 = self.t_now()
         p = self.params
+        self._adopt_pending()
         self.sim = self._new_sim()
         if self.gait is not None:
             self.drive = Drive(self.gait, t0)
@@ -509,6 +554,8 @@ class Swim:
                          'gait_start_stamp': float(self.stamps([self.cycle.t_start])[0]) * 1e-9,
                          'cycles_completed': self.cycle.n,
                          'drive_coefficients': np.atleast_2d(self.gait.coefficients)})   # a row per driven joint
+            if self.pending is not None:
+                vals['next_gait_at'] = float(self.pending[1])     # gait_switch cycle_boundary: a gait is held
             if self.wall_start is not None:
                 now = time.monotonic()
                 wall = now - self.wall_start
