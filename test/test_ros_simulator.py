@@ -224,6 +224,16 @@ def test_bad_gaits_are_rejected_and_the_previous_gait_keeps_running():
             cl.spin_until(lambda: any(np.hypot(m.pose.position.x, m.pose.position.y) < 1e-3
                                       for m in poses[-20:]), 10, 'pose back at the origin', proc)
             assert int(latest(status)['cycles_completed']) == 0
+            # ~/hold: the drive stops at the next phase 0, the outputs go on, alpha1 still
+            r = cl.call(Trigger, '/swimmer_simulator/hold', proc=proc)
+            assert r.success and 'next phase 0' in r.message, r.message
+            cl.spin_until(lambda: latest(status).get('holding') in (True, 'true', 'True')
+                          and 'next_gait_at' not in latest(status), 15, 'holding', proc)
+            cl.spin_for(1.5)                                       # past the 0.5 s blend (simulated, rtf 4)
+            n_hold = len(js)
+            cl.spin_for(0.5)
+            held = np.array([m.position[0] for m in js[n_hold:]])
+            assert held.size > 10 and np.ptp(held) < 1e-9, np.ptp(held)
     finally:
         rc = proc.stop(signal.SIGTERM)
     assert_clean_exit(proc, rc)

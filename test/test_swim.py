@@ -12,7 +12,7 @@ import pytest
 from passive_swimmer_ros import parameters as P
 from passive_swimmer_ros.physics import evaluate_chain, fourier
 from passive_swimmer_ros.physics.gait_input import GaitError, gait_from_samples
-from passive_swimmer_ros.sim.swim import (ERROR, OK, WARN, ParamsChanged, Reset, Swim, divisor_steps,
+from passive_swimmer_ros.sim.swim import (ERROR, OK, WARN, Hold, ParamsChanged, Reset, Swim, divisor_steps,
                                           simulator_params_error)
 
 DRIVE = np.array([0.0, 1.0, 0.0, 0.0, 0.2])    # alpha1 = cos(2 pi t/T) + 0.2 sin(4 pi t/T)
@@ -157,6 +157,41 @@ def test_gait_switch_cycle_boundary_holds_a_new_gait_until_the_running_gaits_pha
     swim.request(Reset())
     swim.handle_requests()
     assert swim.pending is None and swim.gait.period == T and swim.state == 'running'
+
+
+def test_hold_stops_the_drive_at_phase_0_and_the_body_coasts_to_rest():
+    """~/hold: the driven joint comes to rest at the running gait's next phase 0 (angle and rate
+    continuous), the passive joint relaxes to 0 under its spring, the body stops; the gait sent again swims on.
+    """
+    swim, _, log = new_swim(transition_time=0.5)
+    T = 3.0
+    swim.submit_gait('a', gait_maker(period=T))
+    run(swim, 1.3 * T)
+    t0 = swim.t_now()
+    t_b = T * np.ceil(t0 / T)
+    swim.request(Hold())
+    swim.handle_requests()
+    assert swim.holding and swim.status()[2]['next_gait_at'] == pytest.approx(t_b) and log.said('hold: the drive')
+    times, _ = swim.next_batch()
+    assert times[-1] < t_b                                               # the batch stops at the switch
+    swim.outputs(times)
+    swim.advance(times)
+    times, _ = swim.next_batch()                                         # the hold starts
+    out = swim.outputs(np.array([t_b - 1e-7, t_b + 1e-7, t_b + 0.25]))
+    a_b = fourier.evaluate_at(DRIVE, 0.0)[0]
+    assert abs(out['alpha'][1, 0] - out['alpha'][0, 0]) < 1e-6 and abs(out['alpha'][0, 0] - a_b) < 1e-5
+    assert abs(out['alpha_dot'][1, 0] - out['alpha_dot'][0, 0]) < 1e-4
+    swim.outputs(times)
+    swim.advance(times)
+    run(swim, t_b + 120.0)
+    late = swim.outputs(np.array([swim.t_now() - 1.0, swim.t_now()]))
+    assert np.allclose(late['alpha'][:, 0], a_b, atol=1e-12)             # the driven joint still
+    assert np.all(np.abs(late['alpha'][:, 1]) < 1e-3)                    # the spring relaxed the passive joint
+    assert np.all(np.abs(late['xi']) < 1e-4)                             # the body at rest
+    assert swim.status()[2]['holding'] and 'next_gait_at' not in swim.status()[2]
+    swim.submit_gait('a again', gait_maker(period=T))                     # the same gait swims again
+    swim.handle_requests()
+    assert swim.gait.period == T and not swim.holding
 
 
 def test_reset_restarts_from_the_initial_pose_and_shape():

@@ -8,7 +8,7 @@ gait_switches) and ``/goal_pose`` (geometry_msgs/PoseStamped, what RViz's and Fo
 tools publish; works without the interface package).  One goal at a time: a new goal (either
 way) preempts the running one, which ends ABORTED ("preempted").  Cancel is honoured within
 0.05 s (the goal ends CANCELED; the swimmer keeps swimming the last gait: a passive swimmer has
-no gait that stands still).
+no gait that stands still; the simulator's ``~/hold`` brings its drive to rest).
 
 It follows the simulator's ``pose`` and ``joint_states`` (the shape: the library's frame, the
 body centroid, is the base pose composed with the frame offset of the shape at the same stamp),

@@ -29,9 +29,12 @@ frame), markers (visualization_msgs/MarkerArray, one CUBE per link, in the link 
 diagnostic_msgs/DiagnosticStatus: per-cycle displacement, speed, power, efficiency, the
 physics' prediction for the gait).  If the integrator fails or exceeds ``integration_budget``
 wall seconds for one output batch, the swim stops: state ``failed``, status ERROR with the
-reason; a new gait or ~/reset starts again from the initial pose.
+reason; a new gait or ~/reset starts again from the initial pose.  ``~/hold`` (std_srvs/Trigger)
+stops swimming: at the running gait's next phase 0 the driven joints come to rest (blended over
+``transition_time``), the passive joints relax and the body coasts to rest, the outputs going on;
+a gait (the last one sent again, too) or ~/reset swims again.
 
-This module is the ROS plumbing (parameters, publishers, subscriptions, the service, the loop
+This module is the ROS plumbing (parameters, publishers, subscriptions, the services, the loop
 thread that publishes); the swim itself -- gait switching, pacing, integration, cycles, the
 status figures -- is the ROS-free :class:`passive_swimmer_ros.sim.swim.Swim`.
 """
@@ -64,7 +67,7 @@ from passive_swimmer_ros.parameters import SIMULATOR_PARAMS, joint_count_error, 
 from passive_swimmer_ros.physics.gait_input import Gait, GaitError, gait_from_samples
 from passive_swimmer_ros.physics.simulation import IntegrationError
 from passive_swimmer_ros.sim.rows import OutputRows
-from passive_swimmer_ros.sim.swim import MODEL_KEYS, ParamsChanged, Reset, Swim, simulator_params_error
+from passive_swimmer_ros.sim.swim import MODEL_KEYS, Hold, ParamsChanged, Reset, Swim, simulator_params_error
 
 NODE_NAME = 'swimmer_simulator'
 ACK_POLL = Duration(seconds=0.1)   # flat out: how often a wait for acknowledgements looks at the stop request
@@ -107,6 +110,7 @@ class SwimmerSimulatorNode(RunnableNode):
         self.sub_gait_volatile = self.create_subscription(JointTrajectory, 'gait', self._on_gait, INPUT_QOS,
                                                           callback_group=group)
         self.srv_reset = self.create_service(Trigger, '~/reset', self._on_reset, callback_group=group)
+        self.srv_hold = self.create_service(Trigger, '~/hold', self._on_hold, callback_group=group)
         self.pub_tf = self.pub_tf_static = self.tf_rows = None
         reason = tf_available()
         if reason is None:
@@ -192,6 +196,14 @@ class SwimmerSimulatorNode(RunnableNode):
         response.success = True
         response.message = ('reset: back to the initial pose and shape' +
                             ('; the gait restarts' if self.swim.gait is not None else '; waiting for a gait'))
+        return response
+
+    def _on_hold(self, request, response):
+        running = self.swim.state == 'running' and self.swim.gait is not None
+        self.swim.request(Hold())
+        response.success = running
+        response.message = ('hold: the drive stops at the running gait\'s next phase 0 (the body coasts to rest; '
+                            'a gait or ~/reset swims again)' if running else f'hold: nothing to stop ({self.swim.state})')
         return response
 
     def _on_change(self, changed: dict):

@@ -112,6 +112,27 @@ class ParamsChanged:
     changed: dict
 
 
+@dataclass(frozen=True)
+class Hold:
+    pass
+
+
+HOLD_PERIOD = 1.0   # s: the "period" of the still drive a hold swims (its cycles are counted like any gait's)
+
+
+def still_gait(swimmer, angles) -> Gait:
+    """A drive that holds the driven joints at ``angles`` (one per driven joint): a constant Fourier series
+    (not a message: gait_from_samples refuses a drive that does not move).
+    """
+    a = np.asarray(angles, float).reshape(-1)
+    n = 8
+    times = np.arange(n) * HOLD_PERIOD / n
+    if a.size == 1:
+        return Gait(HOLD_PERIOD, times, np.full(n, a[0]), 'fourier', a.copy(), driven=tuple(swimmer.driven_joints))
+    return Gait(HOLD_PERIOD, times, np.tile(a, (n, 1)), 'fourier', a[:, None].copy(),
+                driven=tuple(swimmer.driven_joints))
+
+
 def predict(sw, gait: Gait, frame: str) -> dict:
     """The physics' exact limit-cycle figures for this gait in ``frame`` (raises on failure)."""
     d = evaluate_chain(sw, gait.drive_coefficients(), gait.period, frame=frame).to_dict()
@@ -149,7 +170,9 @@ class Swim:
         self.gait: Gait | None = None
         self.drive: Drive | None = None
         self.prediction: dict = {}
-        self.pending: tuple | None = None   # gait_switch cycle_boundary: (gait, t_switch, prediction)
+        self.pending: tuple | None = None   # a gait held for a cycle boundary: (gait, t_switch, prediction)
+        self._hold_pending = False          # the held gait is a hold's still drive
+        self._holding = False               # the running gait is
         self.cycle: CycleLog | None = None
         self.state = 'waiting'
         self.last_reason = ''
@@ -228,7 +251,7 @@ class Swim:
             if isinstance(req, NewGait):
                 if self._defer(req.gait):
                     continue
-                self.pending = None
+                self.pending, self._hold_pending = None, False
                 self._start_gait(req.gait)
             elif isinstance(req, PredictionReady):
                 if req.gait is self.gait:
@@ -241,6 +264,8 @@ class Swim:
                 self.on_status(WARN)
             elif isinstance(req, Reset):
                 self.reset()
+            elif isinstance(req, Hold):
+                self.hold()
             elif isinstance(req, ParamsChanged):
                 self.apply_params(req.changed, on_params)
 
@@ -252,9 +277,31 @@ class Swim:
                 or self.sim is None:
             return False
         t_switch = self.drive.first_boundary(self.t_now())
-        self.pending = (gait, t_switch, {})
+        self.pending, self._hold_pending = (gait, t_switch, {}), False
         self.log.info(f'gait queued: it takes over at t = {t_switch:.6g} s, the running gait\'s next phase 0')
         return True
+
+    def hold(self) -> None:
+        """Stop swimming: at the running gait's next phase 0 the driven joints come to rest at that phase's
+        angles (blended over transition_time); the passive joints relax under their springs, the body
+        coasts to rest and the outputs go on.  A new gait (the last one sent again, too) or ~/reset swims again.
+        """
+        if self.state != 'running' or self.drive is None or self.sim is None or self.holding:
+            self.log.info(f'hold: nothing to stop ({"already holding" if self.holding else self.state})')
+            return
+        t_switch = self.drive.first_boundary(self.t_now())
+        angles = self.drive(np.array([t_switch]))[0][0]
+        with self._gait_lock:                       # the gait that ran may be sent again to swim on
+            self._last_gait = self._last_message = None
+        self.pending = (still_gait(self.sw, angles), t_switch, {})
+        self._hold_pending = True
+        self.log.info(f'hold: the drive stops at t = {t_switch:.6g} s (the running gait\'s next phase 0)')
+        self.on_status(OK)
+
+    @property
+    def holding(self) -> bool:
+        """A hold is running or held for the next phase 0."""
+        return self._hold_pending or self._holding
 
     def _switch_due(self, times):
         """The output times before a held gait's switch; the gait is started once no output before it is left."""
@@ -262,7 +309,9 @@ class Swim:
         if times[0] < t_switch - 1e-9:
             return times[times < t_switch - 1e-9]
         self.pending = None
+        hold, self._hold_pending = self._hold_pending, False
         self._start_gait(gait, at=t_switch)
+        self._holding = hold
         self.prediction = prediction
         return times
 
@@ -295,10 +344,13 @@ class Swim:
         self.on_status(ERROR)
 
     def _adopt_pending(self) -> None:
-        """A gait held for a cycle boundary becomes the current gait (a reset or a failure ends the cycle)."""
-        if self.pending is not None:
+        """A gait held for a cycle boundary becomes the current gait (a reset or a failure ends the cycle);
+        a held hold is dropped.
+        """
+        if self.pending is not None and not self._hold_pending:
             self.gait, self.prediction = self.pending[0], self.pending[2]
-            self.pending = None
+        self.pending = None
+        self._hold_pending = False
 
     def t_now(self) -> float:
         return self.t_last if self.t_last is not None else 0.0
@@ -404,6 +456,7 @@ class Swim:
             self.wall_start, self.sim_start = time.monotonic(), t0
         self.sim.start(self.drive, t0)
         self.gait = gait
+        self._holding = False
         self.prediction = {}
         if first:       # real time: output t is due when the wall clock reaches its stamp
             self.pacer.anchor_at(t0, time.monotonic() - (self.clock_ns() - clock_now) * 1e-9, clock_now)
@@ -555,7 +608,8 @@ class Swim:
                          'cycles_completed': self.cycle.n,
                          'drive_coefficients': np.atleast_2d(self.gait.coefficients)})   # a row per driven joint
             if self.pending is not None:
-                vals['next_gait_at'] = float(self.pending[1])     # gait_switch cycle_boundary: a gait is held
+                vals['next_gait_at'] = float(self.pending[1])     # a gait (or a hold) is held for this time
+            vals['holding'] = self.holding
             if self.wall_start is not None:
                 now = time.monotonic()
                 wall = now - self.wall_start
