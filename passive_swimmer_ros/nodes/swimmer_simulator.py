@@ -203,7 +203,8 @@ class SwimmerSimulatorNode(RunnableNode):
         self.swim.request(Hold())
         response.success = running
         response.message = ('hold: the drive stops at the running gait\'s next phase 0 (the body coasts to rest; '
-                            'a gait or ~/reset swims again)' if running else f'hold: nothing to stop ({self.swim.state})')
+                            'a gait or ~/reset swims again)' if running else
+                            f'hold: nothing to stop ({self.swim.state})')
         return response
 
     def _on_change(self, changed: dict):
