@@ -132,6 +132,24 @@ def test_efficiency_reports_its_stopping_criterion():
     assert r.evaluation.max_abs_alpha[0] > 1.0
 
 
+def test_efficiency_gain_off_the_x_axis_is_that_of_the_net_efficiency():
+    # the symmetric four-link chain driven at its middle joint has g_x = 0 for every drive: its efficiency
+    # optimum is one of |g_xy|/E, and the gain at double period is measured in the same figure
+    from passive_swimmer_ros.optimize.seeds import _chain_seeds
+    from passive_swimmer_ros.physics import resolve_swimmer
+    sw = resolve_swimmer('four_link_j2')
+    seed = _chain_seeds(sw, 2, 2.0, 'efficiency')[1]
+    r = optimize_gait(sw, 'efficiency', fourier_order=2, waypoints=32, seeds=[seed], efficiency_tolerance=0.2,
+                      certify='off')
+    assert r.success and not r.extra['travel_along_x']
+
+    def net(T):
+        ev = evaluate_chain(sw, r.evaluation.drive_coefficients, T, waypoints=128)
+        return np.hypot(*ev.displacement[:2]) / ev.energy
+    assert r.extra['efficiency_gain_at_double_period'] == pytest.approx(net(2 * r.period) / net(r.period) - 1,
+                                                                        rel=1e-9, abs=1e-12)
+
+
 def test_bad_parameters_raise():
     for kw, word in [(dict(objective='fastest'), 'objective'), (dict(fourier_order=0), 'fourier_order'),
                      (dict(joint_limit=5), 'joint_limit'), (dict(waypoints=8), 'waypoints'),

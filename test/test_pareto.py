@@ -94,3 +94,18 @@ def test_purcell_front_is_not_beaten_by_gaits_it_was_not_given():
         beaten += [(p['speed'], v, p['efficiency'], e) for p in front
                    if v >= p['speed'] * (1 + 1e-6) and e >= p['efficiency'] * (1 + 1e-6)]
     assert not beaten, beaten
+
+
+def test_front_starts_of_two_driven_joints_stay_within_the_joint_limit():
+    """The first + third harmonic start of a front point is scaled on every driven joint's peak."""
+    from passive_swimmer_ros.optimize.pareto import _starts
+    from passive_swimmer_ros.optimize.problem import PassiveProblem
+    from passive_swimmer_ros.physics import fourier
+    sw = resolve_swimmer('{links: 4, joints: [driven, {passive: {stiffness: 0.01}}, driven]}')
+    problem = PassiveProblem(sw, 'efficiency', fourier_order=3, waypoints=32)
+    c = np.zeros((2, 7))
+    c[0, 2], c[1, 1] = 2.0, 2.0        # rms 2 rad: the unscaled start would peak above 0.9 x the limit
+    starts = dict(_starts(problem, problem.pack(c, 2.0), 2.0))
+    q, _ = problem.unpack(starts['first + third harmonic'])
+    peaks = [np.abs(fourier.sample(row, 256)[0]).max() for row in q]
+    assert len(peaks) == 2 and max(peaks) == pytest.approx(0.9 * 2.0, rel=1e-2)

@@ -108,7 +108,7 @@ def _starts(problem, x, joint_limit):
         amp = max(float(np.sqrt(0.5 * np.sum(np.asarray(c)[..., 1:] ** 2))), 0.05 * joint_limit)
         q = np.zeros_like(np.asarray(c, float))
         q[..., 1], q[..., 5] = amp, -0.3 * amp
-        peak = np.abs(fourier.sample(q, 64)[0]).max()
+        peak = max(np.abs(fourier.sample(row, 64)[0]).max() for row in np.atleast_2d(q))   # every driven joint
         out.append(('first + third harmonic', q * min(1.0, 0.9 * joint_limit / peak)))
     return [(name, problem.pack(ci, T)) for name, ci in out]
 

@@ -220,7 +220,13 @@ def optimize_passive(swimmer, objective='speed', fourier_order=4, joint_limit=2.
         extra.update(_fast_limit(T, lower, law))
     if objective == 'efficiency':
         ev2 = evaluate(swimmer, drives, 2 * T, frame=frame, waypoints=n_eval)
-        extra['efficiency_gain_at_double_period'] = ev2.efficiency / ev.efficiency - 1
+
+        def reported(e):       # the efficiency the message reports: |g_x|/E, or |g_xy|/E off the x axis
+            if extra['travel_along_x']:
+                return e.efficiency
+            return float(np.hypot(*e.displacement[:2])) / e.energy if e.energy > 0 else 0.0
+        eta = reported(ev)
+        extra['efficiency_gain_at_double_period'] = reported(ev2) / eta - 1 if eta > 0 else None
         extra['continuation'] = stages
         last = stages[-1] if stages else {}
         extra['stopping_criterion'] = (
