@@ -82,7 +82,9 @@ CLI_PARAMS: dict[str, tuple[ParamSpec, ...]] = {
                   lo=0.0, hi=1e6, lo_open=True),
     ),
     'study': (      # compare and figures
-        ParamSpec('swimmer', 'both', 'Swimmers to compare.', 'string', choices=('purcell', 'tlink', 'both')),
+        ParamSpec('swimmer', 'both', 'Swimmer(s) to compare: purcell, tlink, both (the two), or any swimmer with a '
+                  'passive joint: a preset of config/swimmers, a definition file PATH.yaml or the definition text '
+                  '(the CCF predictions and maps need three links: docs/results.md).', 'string'),
         ParamSpec('frequencies', 31, 'Gaits per frequency sweep (odd, so the reference gait is one of them).',
                   'int', lo=3, hi=MAX_SWEEP_POINTS, odd=True),
         ParamSpec('frequency_span', 1.5, 'Decades either side of the reference frequency.', 'double',

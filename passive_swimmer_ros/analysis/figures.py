@@ -13,6 +13,8 @@ from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
+from .report import file_label
+
 NAMES = {'purcell': 'Purcell', 'tlink': 'T-link'}
 PASSIVE = '#d62728'
 DPI = 130
@@ -34,7 +36,8 @@ def _name(d):
 
 
 def _sub(d):
-    return f"k = {d['stiffness']:g}, {d['frame']} frame"
+    k = 'k per joint' if d['stiffness'] is None else f"k = {d['stiffness']:g}"
+    return f"{k}, {d['frame']} frame"
 
 
 # --------------------------------------------------------------------------- CCF maps
@@ -155,7 +158,10 @@ def figure_power(d, path, dpi=DPI):
         tau = np.append(o['_tau'], 1.0)
         close = lambda v: np.append(v, v[0])  # noqa: E731
         ax = fig.add_subplot(gs[0, col])
-        ax.plot(tau, close(o['_power_actuator']), color=PASSIVE, lw=2, label=r'passive, actuator $\dot\alpha_1\tau_1$')
+        driven = o.get('_driven', [1])
+        act = (r'passive, actuator $\dot\alpha_1\tau_1$' if driven == [1] else
+               'passive, actuators ' + ' + '.join(rf'$\dot\alpha_{j}\tau_{j}$' for j in driven))
+        ax.plot(tau, close(o['_power_actuator']), color=PASSIVE, lw=2, label=act)
         ax.plot(tau, close(o['_power_dissipated']), color=PASSIVE, lw=1.2, ls='--',
                 label=r'passive, dissipated $\dot r^T M \dot r$')
         ax.axhline(o['average_power'], color=PASSIVE, lw=0.8, ls=':', label=f"passive, mean {o['average_power']:.3g}")
@@ -182,8 +188,16 @@ def figure_power(d, path, dpi=DPI):
         ax.legend(fontsize=8, loc='upper center', ncol=2)
         ax.ticklabel_format(axis='y', style='sci', scilimits=(-3, 3))
         ax2 = fig.add_subplot(gs[1, col])
-        ax2.plot(tau, close(o['_alpha1']), color='k', lw=1.5, label=r'$\alpha_1$ (driven)')
-        ax2.plot(tau, close(o['_alpha2']), color=PASSIVE, lw=1.5, ls='--', label=r'$\alpha_2$ (passive response)')
+        joints = sorted(int(k[len('_alpha'):]) for k in o if k.startswith('_alpha'))
+        if joints == [1, 2] and driven == [1]:
+            ax2.plot(tau, close(o['_alpha1']), color='k', lw=1.5, label=r'$\alpha_1$ (driven)')
+            ax2.plot(tau, close(o['_alpha2']), color=PASSIVE, lw=1.5, ls='--', label=r'$\alpha_2$ (passive response)')
+        else:
+            styles = iter(('-', '--', '-.', ':') * len(joints))
+            for j in joints:
+                what = 'driven' if j in driven else 'passive'
+                ax2.plot(tau, close(o[f'_alpha{j}']), color='k' if j in driven else PASSIVE, lw=1.5, ls=next(styles),
+                         label=rf'$\alpha_{j}$ ({what})')
         ax2.set_xlim(0, 1)
         ax2.set_xlabel('phase t / T')
         ax2.set_ylabel('joint angle [rad]')
@@ -196,8 +210,37 @@ def figure_power(d, path, dpi=DPI):
 
 
 # --------------------------------------------------------------------------- Bode
+def _figure_bode_pairs(d, path, dpi=DPI):
+    """Bode plot of every (driven, passive) pair of a chain's transfer matrix (no insets)."""
+    b = d['bode']
+    w = np.asarray(b['_omega'])
+    fig = _figure(10.0, 7.0, dpi)
+    axm, axp = fig.subplots(2, 1, sharex=True)
+    colors = ('k', PASSIVE, 'tab:blue', 'tab:green', 'tab:purple', 'tab:orange')
+    for (label, c), color in zip(b['_pairs'].items(), colors * len(b['_pairs'])):
+        axm.semilogx(w, c['magnitude_db'], color=color, lw=1.6, label=f"{label.replace('->', ' → ')}")
+        axp.semilogx(w, c['phase_deg'], color=color, lw=1.6)
+    for i, wc in enumerate(b['corner_frequencies_rad_s']):
+        for ax in (axm, axp):
+            ax.axvline(wc, color='tab:blue', lw=0.9, ls=':', label=f'relaxation rate {wc:.3g} rad/s'
+                       if (ax is axm) else None)
+    w_opt = 2 * np.pi / d['optima']['speed']['period']
+    for ax in (axm, axp):
+        ax.axvline(w_opt, color=PASSIVE, lw=1.0, ls='-.',
+                   label=f'speed-optimal drive, 2π/T = {w_opt:.3g} rad/s' if ax is axm else None)
+        ax.grid(True, which='both', lw=0.3, alpha=0.6)
+    axm.set_ylabel('|H(iω)| [dB]')
+    axp.set_ylabel('phase of H(iω) [deg]')
+    axp.set_xlabel('drive angular frequency ω [rad/s]')
+    axm.legend(fontsize=8, loc='lower right')
+    fig.suptitle(f'Transfer matrix H(s) = -(K + s M_pp)⁻¹ s M_pa, pair by pair, {_name(d)} swimmer', fontsize=11)
+    return _save(fig, path, dpi)
+
+
 def figure_bode(d, path, dpi=DPI):
     b = d['bode']
+    if 'pairs' in b:
+        return _figure_bode_pairs(d, path, dpi)
     w = np.asarray(b['_omega'])
     wc = b['corner_frequency_rad_s']
     insets = b['insets']
@@ -253,8 +296,39 @@ def figure_bode(d, path, dpi=DPI):
 
 
 # --------------------------------------------------------------------------- limit cycles
+def _figure_limit_cycles_chain(d, path, dpi=DPI):
+    """Every passive joint's exact limit cycle (solid) and linear prediction (dashed) over one period."""
+    lc = d['limit_cycles']
+    facs = lc['frequency_factors']
+    fig = _figure(6.2 * len(facs) + 0.4, 4.9, dpi)
+    axes = [fig.add_subplot(1, len(facs), i + 1) for i in range(len(facs))]
+    colors = (PASSIVE, 'tab:blue', 'tab:green', 'tab:purple', 'tab:orange')
+    for ax, fac in zip(axes, facs):
+        cases = [c for c in lc['cases'] if c['omega_over_corner'] == fac]
+        for case in cases:
+            exact, lin = np.asarray(case['_lc_passive']), np.asarray(case['_linear_passive'])
+            tau = np.arange(len(exact) + 1) / len(exact)
+            for i, (j, color) in enumerate(zip(case['passive_joints'], colors * len(case['passive_joints']))):
+                ax.plot(tau, np.append(exact[:, i], exact[0, i]), color=color, lw=1.4,
+                        label=f'α{j} exact' if case is cases[0] else None)
+                ax.plot(tau, np.append(lin[:, i], lin[0, i]), color=color, lw=1.0, ls='--',
+                        label=f'α{j} linear' if case is cases[0] else None)
+        ax.set_xlim(0, 1)
+        ax.set_xlabel('phase t / T')
+        ax.set_ylabel('passive joint angle [rad]')
+        ax.set_title(f"ω = {fac:g} ω_c (T = {cases[0]['period']:.3g} s)", fontsize=10)
+        ax.grid(True, lw=0.3, alpha=0.6)
+        ax.legend(fontsize=8, loc='upper right', ncol=2)
+    fig.suptitle(f"Limit cycles for {lc['drive']}, A = {', '.join(f'{a:g}' for a in lc['amplitudes'])} rad, "
+                 f'{_name(d)} swimmer', fontsize=11)
+    fig.subplots_adjust(left=0.07, right=0.98, top=0.86, bottom=0.12, wspace=0.22)
+    return _save(fig, path, dpi)
+
+
 def figure_limit_cycles(d, path, dpi=DPI):
     lc = d['limit_cycles']
+    if 'drive' in lc:
+        return _figure_limit_cycles_chain(d, path, dpi)
     facs = lc['frequency_factors']
     fig = _figure(6.2 * len(facs) + 0.4, 4.9, dpi)
     axes = [fig.add_subplot(1, len(facs), i + 1) for i in range(len(facs))]
@@ -293,6 +367,9 @@ def _pred_plot(ax, x, s, key, exact_label='exact (simulation)', grey=False, log=
     x = np.asarray(x, float)
     plot = ax.semilogx if log else ax.plot
     plot(x, s[f'{key}_exact'], color=PASSIVE, lw=2, label=exact_label)
+    if 'predictions_not_applicable' in s:       # more than three links: no CCF predictions
+        _honest_ylim(ax, [s[f'{key}_exact']])
+        return
     plot(x, s[f'{key}_ccf_integral'], 'o', color=PASSIVE, mfc='none', ms=5, mew=1.2,
          label='CCF integral (enclosed area)')
     if f'{key}_ccf_integral_min_perturbation' in s:
@@ -342,7 +419,10 @@ def figure_fig12(d, path, dpi=DPI):
     _pred_plot(ax, s['frequency'], s, 'speed', grey=True)
     if fc:
         ax.axvline(fc, color='tab:blue', lw=0.8, ls=':', label=f'corner frequency {fc:.3g} Hz')
-    ax.set_title('(b) unit sinusoid α₁ = sin(2πt/T), frequency varied', fontsize=10)
+    driven = d.get('driven_joints', [1])
+    ax.set_title('(b) unit sinusoid α₁ = sin(2πt/T), frequency varied' if driven == [1] else
+                 f"(b) sin(2πt/T) on joint{'s' if len(driven) > 1 else ''} {', '.join(map(str, driven))}, "
+                 'frequency varied', fontsize=10)
     ax.set_xlabel('drive frequency f = 1/T [Hz]')
     ax.set_ylabel(unit_v)
     ax = axes[0, 2]
@@ -372,9 +452,18 @@ def figure_fig12(d, path, dpi=DPI):
     ax.set_xlabel('drive scale factor')
     ax.set_ylabel(unit_e)
     ax = axes[1, 2]
+    predicted = all('predictions_not_applicable' not in ss[name] for name in ss)
+    if not predicted:
+        ax.text(0.5, 0.5, f"no CCF predictions for this swimmer:\nthey need a 2-D shape space (three links);\n"
+                f"it has {len(d['link_lengths']) - 1} joints", transform=ax.transAxes, ha='center', va='center',
+                fontsize=9, bbox=dict(fc='white', ec='0.7'))
+        ax.set_xticks([])
+        ax.set_yticks([])
     for name, sty, lab in (('optimal_speed_drive', '-', 'speed-opt. drive'),
                            ('optimal_efficiency_drive', '--', 'eff.-opt. drive')):
         s = ss[name]
+        if not predicted:
+            break
         x = np.asarray(s['scale'])
         ei = np.maximum(np.abs(np.asarray(s['relative_error_ccf_integral'], float)) * 100, 1e-9)
         ec = np.maximum(np.abs(np.asarray(s['relative_error_constant_ccf'], float)) * 100, 1e-9)
@@ -390,13 +479,15 @@ def figure_fig12(d, path, dpi=DPI):
     for a in axes.ravel():
         a.grid(True, which='both', lw=0.3, alpha=0.6)
         if a is axes[1, 2]:     # below the axes: no tick or curve covered
-            a.legend(fontsize=6.5, loc='upper center', bbox_to_anchor=(0.5, -0.14), ncol=2, frameon=False)
+            if predicted:
+                a.legend(fontsize=6.5, loc='upper center', bbox_to_anchor=(0.5, -0.14), ncol=2, frameon=False)
         else:
             a.legend(fontsize=7, loc='best')
         if a is not axes[1, 2]:
             a.ticklabel_format(axis='y', style='sci', scilimits=(-3, 3))
-    fig.suptitle(f'Exact simulation vs CCF predictions (cf. paper Fig. 12), {_name(d)} swimmer ({_sub(d)})',
-                 fontsize=12)
+    title = ('Exact simulation vs CCF predictions (cf. paper Fig. 12)' if predicted else
+             'Exact simulation, drive frequency and scale varied (no CCF predictions beyond three links)')
+    fig.suptitle(f'{title}, {_name(d)} swimmer ({_sub(d)})', fontsize=12)
     fig.subplots_adjust(left=0.06, right=0.99, top=0.91, bottom=0.15, wspace=0.28, hspace=0.38)
     return _save(fig, path, dpi)
 
@@ -421,7 +512,7 @@ def write_figures(result: dict, out_dir: str, progress=None, dpi=DPI) -> list:
             needed = {'maps': 'ccf_map', 'tables': 'optima', 'frequency': 'bode', 'sweeps': 'frequency_sweeps'}[needs]
             if needed not in d:
                 continue
-            path = os.path.join(out_dir, f'{stem}_{kind}.png')
+            path = os.path.join(out_dir, f'{stem}_{file_label(kind)}.png')
             if progress is not None:
                 progress(f'writing {path}')
             paths.append(fn(d, path, dpi))

@@ -10,10 +10,10 @@ import numpy as np
 from ..physics import make_swimmer
 from ..physics.frames import check_frame
 from ..physics.passive import TransferMatrix
+from .predictions import one_to_one
 from .sweeps import SCALES
 
 POWER_FACTORS = (0.5, 1.0, 2.0, 4.0)
-SWIMMER_CHOICES = ('purcell', 'tlink', 'both')
 
 
 class AnalysisError(RuntimeError):
@@ -81,16 +81,15 @@ class StudyOptions:
                 'power_factors': list(self.power_factors), 'evaluation_waypoints': self.evaluation_waypoints}
 
 
-def swimmer_kinds(choice: str) -> tuple:
-    key = str(choice).strip().lower().replace('-', '').replace('_', '')
-    if key == 'both':
-        return ('purcell', 'tlink')
-    if key in ('purcell', 'tlink'):
-        return (key,)
-    raise ValueError(f"--swimmer must be one of {', '.join(SWIMMER_CHOICES)} (got {choice!r})")
-
-
-def _quick_seed(swimmer, order, joint_limit):
+def _quick_seed(swimmer, order, joint_limit, objective='speed'):
+    """The one start gait of a --quick passive optimization: the corner-period sinusoid of one driven and one
+    passive joint; otherwise the middle-period seed of the chain seeds (optimize/seeds.py).
+    """
+    if not one_to_one(swimmer):
+        from ..optimize.seeds import _chain_seeds
+        seeds = _chain_seeds(swimmer, order, joint_limit, objective)
+        per_period = 1 if len(swimmer.driven_joints) == 1 else 2      # one seed per phase of the drives
+        return seeds[per_period * (len(seeds) // per_period // 2)]
     tm = TransferMatrix.of(swimmer)
     C_eq, wc = tm.C_eq, tm.corner_frequency
     c = np.zeros(2 * order + 1)
@@ -113,9 +112,20 @@ class Study:
             self._progress(message)
 
     def swimmer(self, kind):
+        """The swimmer called ``kind``: one added (:meth:`add`), else purcell / tlink at the options' stiffness."""
         if kind not in self._swimmers:
             self._swimmers[kind] = make_swimmer(kind, stiffness=self.options.stiffness)
         return self._swimmers[kind]
+
+    def add(self, swimmer) -> str:
+        """Study a built swimmer (any chain with a passive joint) under its name; returns the name."""
+        if not swimmer.passive_joints:
+            raise ValueError(f'swimmer {swimmer.name}: every joint is driven (a comparison needs a passive joint)')
+        key = swimmer.name
+        if key in self._swimmers and self._swimmers[key] != swimmer:
+            raise ValueError(f'two different swimmers are both called {key!r}')
+        self._swimmers[key] = swimmer
+        return key
 
     def optimum(self, kind, objective):
         """Cached OptimizationResult; raises AnalysisError if the optimizer fails."""
@@ -127,7 +137,7 @@ class Study:
         sw = self.swimmer(kind)
         kw = {}
         if o.quick and objective != 'fully-actuated':
-            kw['seeds'] = [_quick_seed(sw, o.fourier_order, o.joint_limit)]
+            kw['seeds'] = [_quick_seed(sw, o.fourier_order, o.joint_limit, objective)]
             if objective == 'efficiency':
                 kw['efficiency_tolerance'] = 0.05
         last = {'t': time.perf_counter()}

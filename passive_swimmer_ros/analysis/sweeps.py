@@ -5,17 +5,19 @@ import numpy as np
 
 from ..physics.drives import coefficients_by_joint
 from ..physics.gait import evaluate_chain
-from .predictions import gait_point
+from .predictions import gait_point, not_planar_reason, planar_shape
 
 SCALES = tuple(float(s) for s in np.round(np.linspace(0.2, 1.2, 11), 4))
 
 
-def _series(points, direction, variable):
-    """Columns of a sweep plus forward speeds / efficiencies of exact and predicted displacements."""
-    cols = {key: np.array([p[key] for p in points], float)
-            for key in ('period', 'frequency', 'g_x', 'energy', 'average_power', 'area', 'ccf_integral_x',
-                        'constant_ccf_x', 'max_abs_alpha1', 'max_abs_alpha2', 'g_x_min_perturbation',
-                        'ccf_integral_min_perturbation_x')}
+def _series(points, direction, variable, joints=2):
+    """Columns of a sweep plus forward speeds / efficiencies of exact and predicted displacements
+    (the predictions NaN unless the shape space is 2-D: predictions.gait_point).
+    """
+    keys = (('period', 'frequency', 'g_x', 'energy', 'average_power', 'area', 'ccf_integral_x', 'constant_ccf_x')
+            + tuple(f'max_abs_alpha{j}' for j in range(1, joints + 1))
+            + ('g_x_min_perturbation', 'ccf_integral_min_perturbation_x'))
+    cols = {key: np.array([p[key] for p in points], float) for key in keys}
     out = {'variable': variable, 'direction': int(direction)}
     T, E = cols['period'], cols['energy']
     for name, key in (('exact', 'g_x'), ('ccf_integral', 'ccf_integral_x'), ('constant_ccf', 'constant_ccf_x')):
@@ -41,6 +43,11 @@ def _series(points, direction, variable):
     return out
 
 
+def _predictions_entry(swimmer):
+    """{} for three links; else {'predictions_not_applicable': why} (the prediction columns are null)."""
+    return {} if planar_shape(swimmer) else {'predictions_not_applicable': not_planar_reason(swimmer)}
+
+
 def _direction(points, ref_index):
     g = points[ref_index]['g_x']
     if not np.isfinite(g) or g == 0:
@@ -49,35 +56,48 @@ def _direction(points, ref_index):
     return 1 if g >= 0 else -1
 
 
+def _drives(swimmer, drive) -> np.ndarray:
+    """(A, m): one series c0, c1, s1, ... per driven joint (one driven joint: also just its series)."""
+    c = np.asarray(drive, float)
+    c = c[None] if c.ndim == 1 else c
+    if c.ndim != 2 or len(c) != len(swimmer.driven_joints):
+        raise ValueError(f'drive: one Fourier series per driven joint ({len(swimmer.driven_joints)}) needed '
+                         f'(got shape {np.shape(drive)})')
+    return c
+
+
 def _drive_entry(swimmer, drive):
-    """{'drive_coefficients': {"j": series}} of the one driven joint's series ``drive``."""
-    return {'drive_coefficients': coefficients_by_joint(swimmer.driven_joints, [drive])}
+    """{'drive_coefficients': {"j": series}} of every driven joint's series in ``drive`` (A, m)."""
+    return {'drive_coefficients': coefficients_by_joint(swimmer.driven_joints, drive)}
 
 
 def frequency_sweep(swimmer, drive, reference_period, frequencies=31, span=1.5, frame='com-mean',
                     waypoints=128):
-    """Drive shape fixed (``drive``: the driven joint's series c0, c1, s1, ...), frequency f = 1/T swept
-    log-uniformly over +-span decades of 1/reference_period.
+    """Drive shape fixed (``drive``: every driven joint's series c0, c1, s1, ..., (A, m); one driven joint:
+    also just its series), frequency f = 1/T swept log-uniformly over +-span decades of 1/reference_period.
 
     The reference frequency itself is always one of the points (odd count, centred).
     """
+    c = _drives(swimmer, drive)
     n = int(frequencies) | 1
     f0 = 1.0 / float(reference_period)
     f = f0 * 10.0 ** np.linspace(-span, span, n)
-    pts = [gait_point(swimmer, drive, 1 / fi, frame, waypoints) for fi in f]
-    out = _series(pts, _direction(pts, n // 2), 'frequency')
-    out.update({'reference_frequency': f0, 'reference_index': n // 2, **_drive_entry(swimmer, drive)})
+    pts = [gait_point(swimmer, c, 1 / fi, frame, waypoints) for fi in f]
+    out = _series(pts, _direction(pts, n // 2), 'frequency', swimmer.joint_count)
+    out.update({'reference_frequency': f0, 'reference_index': n // 2, **_drive_entry(swimmer, c),
+                **_predictions_entry(swimmer)})
     return out
 
 
 def scale_sweep(swimmer, drive, period, scales=SCALES, frame='com-mean', waypoints=128):
-    """The driven joint's series ``drive`` multiplied by each scale factor at fixed period (fig. 12 e-h)."""
-    c = np.asarray(drive, float)
+    """Every driven joint's series in ``drive`` multiplied by each scale factor at fixed period (fig. 12 e-h)."""
+    c = _drives(swimmer, drive)
     scales = [float(s) for s in scales]
     pts = [gait_point(swimmer, s * c, period, frame, waypoints) for s in scales]
     ref = int(np.argmin(np.abs(np.asarray(scales) - 1.0)))
-    out = _series(pts, _direction(pts, ref), 'scale')
-    out.update({'scale': scales, 'period_fixed': float(period), **_drive_entry(swimmer, c)})
+    out = _series(pts, _direction(pts, ref), 'scale', swimmer.joint_count)
+    out.update({'scale': scales, 'period_fixed': float(period), **_drive_entry(swimmer, c),
+                **_predictions_entry(swimmer)})
     return out
 
 
@@ -86,19 +106,22 @@ STIFFNESSES = (0.0025, 0.005, 0.01, 0.02, 0.04)
 
 def stiffness_frequency(swimmer, drive, reference_period, stiffnesses=STIFFNESSES, frame='com-mean',
                         waypoints=128):
-    """Speed-optimal drive frequency against stiffness, drive shape fixed (``drive``: the driven joint's
-    series, the k = swimmer.stiffness optimum).
+    """Speed-optimal drive frequency against stiffness, drive shape fixed (``drive``: every driven joint's
+    series, the optimum at the swimmer's own stiffness).
 
     For each k the period is optimised (bounded scalar search on log T).  The passive dynamics depend
     on k T only, so the optimal frequency is exactly proportional to k: a line through the origin,
-    slope 1 / (k T)* -- checked here point by point, not assumed.
+    slope 1 / (k T)* -- checked here point by point, not assumed.  k is every passive joint's stiffness;
+    where the passive joints' stiffnesses differ, k is the first passive joint's and the others keep
+    their ratios to it (``stiffness_note``).
     """
     from scipy.optimize import minimize_scalar
-    c = np.asarray(drive, float)
-    k0 = swimmer.stiffness
+    c = _drives(swimmer, drive)
+    common = swimmer.stiffness is not None
+    k0 = swimmer.stiffness if common else float(swimmer.stiffness_vector[0])
     rows = []
     for k in stiffnesses:
-        sw = swimmer.with_stiffness(float(k))
+        sw = swimmer.with_stiffness(float(k)) if common else swimmer.scaled_stiffness(float(k) / k0)
         T0 = float(reference_period) * k0 / float(k)
 
         def neg_speed(logT):
@@ -113,6 +136,10 @@ def stiffness_frequency(swimmer, drive, reference_period, stiffnesses=STIFFNESSE
     f = np.array([r['optimal_frequency'] for r in rows])
     ks = np.array([r['stiffness'] for r in rows])
     slope = float(np.sum(f * ks) / np.sum(ks * ks))      # least-squares line through the origin
-    return {'rows': rows, 'slope_frequency_per_stiffness': slope,
-            'max_relative_deviation_from_line': float(np.max(np.abs(f / (slope * ks) - 1))),
-            **_drive_entry(swimmer, c), 'frame': frame}
+    out = {'rows': rows, 'slope_frequency_per_stiffness': slope,
+           'max_relative_deviation_from_line': float(np.max(np.abs(f / (slope * ks) - 1))),
+           **_drive_entry(swimmer, c), 'frame': frame}
+    if not common:
+        out['stiffness_note'] = (f'the passive joints\' stiffnesses differ: k is joint '
+                                 f'{swimmer.passive_joints[0] + 1}\'s, the others scaled in proportion')
+    return out

@@ -15,6 +15,7 @@ import time
 
 from .. import parameters as P
 from ..parameter_spec import add_argument, find
+from .common import _Given
 from .contract import Failure, UsageError, add_command, jsonable, print_json
 
 
@@ -22,7 +23,8 @@ def add_common_arguments(p):
     """The study's flags: swimmer and optimizer (MODEL_PARAMS / OPTIMIZER_PARAMS) and the sweeps, from the table."""
     g = p.add_argument_group('swimmer and optimizer')
     add_argument(g, P.cli_param('study', 'swimmer'))
-    for name in ('stiffness', 'frame', 'fourier_order', 'joint_limit', 'waypoints', 'max_iterations'):
+    add_argument(g, find(P.OPTIMIZER_PARAMS, 'stiffness'), action=_Given)    # purcell / tlink (a preset has its own)
+    for name in ('frame', 'fourier_order', 'joint_limit', 'waypoints', 'max_iterations'):
         add_argument(g, find(P.OPTIMIZER_PARAMS, name))
     g.add_argument('--quick', action='store_true',
                    help='one seed per passive optimization and a loose efficiency continuation (fast, less robust)')
@@ -50,12 +52,26 @@ def _progress(args):
     return say
 
 
+def _swimmers(args, opts) -> list:
+    """The swimmers of --swimmer (the resolver of optimize / pareto / convergence), each checked against
+    --frame before any work.
+    """
+    from ..physics.frames import frame_error
+    from .optimize import _passive_swimmers
+    swimmers = _passive_swimmers(args)
+    for sw in swimmers:
+        err = frame_error(sw, opts.frame)
+        if err:
+            raise ValueError(f'swimmer {sw.name}: {err}')
+    return swimmers
+
+
 def cmd_compare(args) -> int:
-    from ..analysis.comparisons import public, run_study, swimmer_kinds
-    kinds = swimmer_kinds(args.swimmer)
+    from ..analysis.comparisons import public, run_study
     opts = _options(args)
+    swimmers = _swimmers(args, opts)
     sections = ('tables', 'sweeps')
-    _, result = run_study(kinds, opts, progress=_progress(args), sections=sections)
+    _, result = run_study(swimmers, opts, progress=_progress(args), sections=sections)
     if args.json:
         print_json(public(result))
     else:
@@ -65,9 +81,9 @@ def cmd_compare(args) -> int:
 
 
 def cmd_figures(args) -> int:
-    from ..analysis.comparisons import public, run_study, swimmer_kinds
-    kinds = swimmer_kinds(args.swimmer)
+    from ..analysis.comparisons import public, run_study
     opts = _options(args)
+    swimmers = _swimmers(args, opts)
     out = os.path.abspath(args.out)
     if os.path.exists(out) and not os.path.isdir(out):
         raise UsageError(f'{args.prog}: error: --out {args.out!r} exists and is not a directory')
@@ -76,7 +92,7 @@ def cmd_figures(args) -> int:
     except OSError as exc:                   # an I/O failure (exit 1), not bad input
         raise Failure(f'cannot create --out {args.out}: {exc.strerror or exc}') from None
     say = _progress(args)
-    _, result = run_study(kinds, opts, progress=say)
+    _, result = run_study(swimmers, opts, progress=say)
     from ..analysis.figures import write_figures
     from ..analysis.report import markdown
     paths = write_figures(result, out, progress=say, dpi=args.dpi)
@@ -111,13 +127,16 @@ def register(subparsers) -> None:
                     help="passive vs fully actuated tables and the paper's fig. 12 checks",
                     description='Speed at several power levels and efficiency at the passive speed for the '
                                 'passive and fully actuated swimmers (paper figs. 8-11(c)), and the '
-                                'frequency / scale sweeps of fig. 12 (exact vs CCF predictions).')
+                                'frequency / scale sweeps of fig. 12 (exact vs CCF predictions), for any swimmer '
+                                'with a passive joint; the CCF predictions exist for three links only (null '
+                                'with the reason for longer chains, docs/results.md).')
     add_common_arguments(p)
     p.add_argument('--json', action='store_true', help='print every number as JSON')
     p = add_command(subparsers, 'figures', cmd_figures,
                     help='write the comparison figures (PNG) and report.md / report.json',
                     description='CCF maps with optimal gaits, power over a cycle, Bode plot, limit cycles and '
-                                'the fig. 12 panels, as PNG files plus report.md and report.json.')
+                                'the fig. 12 panels, as PNG files plus report.md and report.json (longer chains: '
+                                'no CCF map, the exact fig. 12 curves, the transfer matrix pair by pair).')
     add_common_arguments(p)
     p.add_argument('--out', required=True, metavar='DIR', help='output directory (created if needed)')
     add_argument(p, P.cli_param('study', 'dpi'))

@@ -124,9 +124,12 @@ def cmd_pareto(args):
 
 
 def _passive_swimmers(args) -> list:
-    """The swimmers of --swimmer (purcell | tlink | both | a preset | PATH.yaml), built and checked before any work."""
+    """The swimmers of --swimmer (purcell | tlink | both | a preset | PATH.yaml | definition text), built and
+    checked before any work.
+    """
     from ..physics import make_swimmer, resolve_swimmer
-    kinds = ('purcell', 'tlink') if args.swimmer == 'both' else (args.swimmer,)
+    key = str(args.swimmer).strip().lower().replace('-', '').replace('_', '')
+    kinds = ('purcell', 'tlink') if key == 'both' else (key,) if key in ('purcell', 'tlink') else (args.swimmer,)
     swimmers = []
     for kind in kinds:
         if kind in ('purcell', 'tlink'):
