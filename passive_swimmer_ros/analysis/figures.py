@@ -13,7 +13,7 @@ from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from .report import file_label
+from .report import file_label, optimum_label
 
 NAMES = {'purcell': 'Purcell', 'tlink': 'T-link'}
 PASSIVE = '#d62728'
@@ -152,9 +152,9 @@ def figure_power(d, path, dpi=DPI):
                           left=0.08, right=0.92, top=0.88, bottom=0.08)
     et = d.get('efficiency_table', {})
     fa_rows = {r['reference']: r['rows'][2] for r in et.get('rows', [])}
-    for col, (objective, label) in enumerate((('speed', '(a) passive speed optimum'),
-                                              ('efficiency', '(b) passive efficiency optimum'))):
+    for col, objective in enumerate(('speed', 'efficiency')):
         o = d['optima'][objective]
+        label = f"({'ab'[col]}) {optimum_label(o, objective)}"
         tau = np.append(o['_tau'], 1.0)
         close = lambda v: np.append(v, v[0])  # noqa: E731
         ax = fig.add_subplot(gs[0, col])
@@ -182,7 +182,7 @@ def figure_power(d, path, dpi=DPI):
         ax.set_xlim(0, 1)
         ax.set_xlabel('phase t / T')
         ax.set_ylabel('power [energy units / s]')
-        ax.set_title(f"{label}: T = {o['period']:.3g} s, speed {o['forward_speed']:.3g} L/s", fontsize=10)
+        ax.set_title(f"{label}\nT = {o['period']:.3g} s, speed {o['forward_speed']:.3g} L/s", fontsize=10)
         lo, hi = ax.get_ylim()
         ax.set_ylim(lo, hi + 0.55 * (hi - lo))
         ax.legend(fontsize=8, loc='upper center', ncol=2)

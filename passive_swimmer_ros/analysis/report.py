@@ -40,11 +40,21 @@ def _alphas(values) -> str:
     return ', '.join(f'{v:.3g}' for v in values)
 
 
+def optimum_label(o: dict, objective: str) -> str:
+    """'passive speed optimum' for an interior optimum; otherwise what the result is (optimize/classify.py):
+    e.g. 'passive efficiency, best gait (limit at the period upper bound)'.
+    """
+    kind = o.get('classification')
+    if kind in (None, 'interior optimum'):
+        return f'passive {objective} optimum'
+    return f'passive {objective}, best gait ({kind})'
+
+
 def optima_rows(d):
     rows = []
-    for key, label in (('speed', 'passive speed optimum'), ('efficiency', 'passive efficiency optimum'),
-                       ('fully-actuated', 'fully actuated optimum (g_x/s)')):
+    for key in ('speed', 'efficiency', 'fully-actuated'):
         o = d['optima'][key]
+        label = 'fully actuated optimum (g_x/s)' if key == 'fully-actuated' else optimum_label(o, key)
         rows.append([label, o['period'], o['forward_speed'], o['net_speed'], o['average_power'], o['efficiency'],
                      o['displacement_per_path_length'], _alphas(o['max_abs_alpha']),
                      o['iterations'], o['wall_time']])
