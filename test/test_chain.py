@@ -293,7 +293,7 @@ def test_free_tail_driven_hard_and_fast_reaches_the_attracting_orbit():
     T, n = 0.0224, 200
     phi, dphi = fourier.basis(4, n)
     ra, rap, kappa = phi @ c.T, dphi @ c.T, sw.stiffness_vector * T
-    with pytest.raises(LimitCycleError, match='no convergence'):
+    with pytest.raises(LimitCycleError, match='no convergence|stagnated'):
         _newton(sw, ra, rap, kappa)
     with pytest.raises(LimitCycleError, match='repelling'):     # the branch grown from a small drive loses stability
         guess = None

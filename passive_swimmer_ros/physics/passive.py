@@ -288,6 +288,8 @@ def passive_cycle(swimmer, drive, drive_prime, kappa, guess=None, tol=1e-12, max
                               f'failed too ({exc})') from None
 
 
+STAGNATION_WINDOW = 8     # a Newton run whose residual has not halved in this many iterations stops (fails fast
+STAGNATION_FACTOR = 0.5   # into the next start; measured: such runs did not converge within 40 iterations)
 GUESS_ITERATIONS = 16   # Newton iterations from a caller's guess before the linear prediction is tried
 # (measured in a four-link speed optimisation, one passive joint: 1196 of 1223 solves from the previous
 # evaluation's cycle converged within 12 iterations, 9 more by 23; 29 ran all 40 and failed, 2 s of 19 s)
@@ -316,8 +318,13 @@ def _newton(swimmer, drive, drive_prime, kappa, guess=None, tol=1e-12, max_itera
     res, r_prev = np.inf, None
     full = keep_jacobian      # the optimizer's gradients need every derivative at the solution
     geo, rpp, R, Jac, C = _block_balance(swimmer, drive, drive_prime, rp, kappa, D, full)
+    history = []
     for it in range(1, max_iterations + 1):
         res = float(np.max(np.abs(R))) if R.size else 0.0
+        history.append(res)
+        if pseudo_time is None and it > STAGNATION_WINDOW and res > STAGNATION_FACTOR * history[-1 - STAGNATION_WINDOW]:
+            raise LimitCycleError(f'passive joint limit cycle: Newton iteration stagnated (residual {res:.2e} after '
+                                  f'{it} iterations, {history[-1 - STAGNATION_WINDOW]:.2e} {STAGNATION_WINDOW} before)')
         if it > 1:
             Mpa = geo.M[..., p, :][..., a]
             scale = float(np.max(np.abs(np.einsum('...jpa,...ja->...jp', Mpa, drive_prime)))) if R.size else 0.0
