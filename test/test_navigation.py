@@ -193,6 +193,21 @@ def test_navigate_reaches_goal(name, goal, law):
     assert res.time >= 0.5 * res.lower_bound_time
 
 
+def test_navigation_on_the_cycle_solver_is_the_one_on_the_node_s_integrator():
+    """The offline navigator's per-cycle solver against SwimmerSim (the node's integrator) swimming the
+    same navigation: the same gaits chosen, the same cycles, the same path and transients.
+    """
+    from passive_swimmer_ros.navigation.navigate import navigate
+    lib = shipped_library('purcell')
+    a = navigate(lib.swimmer(), lib, (0.5, 0.5), solver='cycle')
+    b = navigate(lib.swimmer(), lib, (0.5, 0.5), solver='simulator')
+    assert a.reached and b.reached and a.cycles == b.cycles and a.switches == b.switches > 10
+    assert a.chosen == b.chosen
+    assert np.abs(a.boundaries - b.boundaries).max() < 1e-6
+    assert a.max_transient == pytest.approx(b.max_transient, abs=1e-9)
+    assert a.energy == pytest.approx(b.energy, rel=1e-9)
+
+
 @pytest.mark.parametrize('goal', [(float('nan'), 0.0), (0.0, float('inf')), ('a', 1), (1e9, 0)])
 def test_bad_goal_refused(goal):
     from passive_swimmer_ros.navigation.navigate import check_goal

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -94,7 +95,8 @@ class Navigation:
     """One swim to a goal, cycle by cycle (the offline command and the ROS node share it)."""
 
     def __init__(self, swimmer, library, goal, *, pose=(0.0, 0.0, 0.0), tolerance=DEFAULT_TOLERANCE,
-                 blend=DEFAULT_BLEND, start='limit-cycle', max_cycles=DEFAULT_MAX_CYCLES, law='pursuit'):
+                 blend=DEFAULT_BLEND, start='limit-cycle', max_cycles=DEFAULT_MAX_CYCLES, law='pursuit',
+                 solver='cycle'):
         self.goal = check_goal(goal)
         if law not in LAWS:
             raise ValueError(f"law must be one of {', '.join(LAWS)} (got {law!r})")
@@ -105,10 +107,11 @@ class Navigation:
         self.tolerance = float(tolerance)
         self.max_cycles = int(max_cycles)
         pose = np.asarray(pose, float)
-        self.swim = SwitchingSwim(swimmer, library, library.nearest(0.0), pose=pose, blend=blend, start=start)
+        self.swim = SwitchingSwim(swimmer, library, library.nearest(0.0), pose=pose, blend=blend, start=start,
+                                  solver=solver)
         first = self.law.choose(self.swim.frame_pose, self.goal)
         if first != self.swim.current:      # start on the first gait's own limit cycle
-            self.swim = SwitchingSwim(swimmer, library, first, pose=pose, blend=blend, start=start)
+            self.swim = SwitchingSwim(swimmer, library, first, pose=pose, blend=blend, start=start, solver=solver)
         self.lower_bound = lower_bound_time(library, self.swim.frame_pose, self.goal, self.law)
         self.boundaries = [self.swim.frame_pose.copy()]
         self.chosen = []
@@ -151,11 +154,14 @@ class Navigation:
 
 def navigate(swimmer, library, goal, *, pose=(0.0, 0.0, 0.0), tolerance=DEFAULT_TOLERANCE, blend=DEFAULT_BLEND,
              start='limit-cycle', max_cycles=DEFAULT_MAX_CYCLES, law='pursuit', on_cycle=None,
-             should_stop=lambda: False):
-    """Swim to ``goal`` (x, y in BL, world frame); ``on_cycle(nav, record)`` after every cycle."""
+             should_stop=lambda: False, solver='cycle'):
+    """Swim to ``goal`` (x, y in BL, world frame); ``on_cycle(nav, record)`` after every cycle.
+
+    ``solver``: 'cycle' (a cycle per CycleSolver solve) or 'simulator' (the node's SwimmerSim; swim.py).
+    """
     t0 = time.perf_counter()
     nav = Navigation(swimmer, library, goal, pose=pose, tolerance=tolerance, blend=blend, start=start,
-                     max_cycles=max_cycles, law=law)
+                     max_cycles=max_cycles, law=law, solver=solver)
     while not nav.done and len(nav.swim.records) < nav.max_cycles and not should_stop():
         rec = nav.step()
         if on_cycle is not None:
@@ -163,24 +169,35 @@ def navigate(swimmer, library, goal, *, pose=(0.0, 0.0, 0.0), tolerance=DEFAULT_
     return nav.result(time.perf_counter() - t0)
 
 
+@lru_cache(maxsize=8)
+def _output_rows(swimmer, world_frame, body_frame):
+    """The simulator's message layouts for a swimmer and frame names (built once: milliseconds; read only)."""
+    from ..sim.rows import OutputRows
+    return OutputRows(swimmer, world_frame, body_frame)
+
+
 def navigate_to_bag(swimmer, library, goal, bag_dir, *, rate=100.0, marker_rate=10.0, tolerance=DEFAULT_TOLERANCE,
                     blend=DEFAULT_BLEND, start='limit-cycle', max_cycles=DEFAULT_MAX_CYCLES, law='pursuit',
                     world_frame='world', body_frame='middle_link'):
-    """navigate() with the simulator's topics written to the bag ``bag_dir`` (see the module docstring)."""
+    """navigate() with the simulator's topics written to the bag ``bag_dir`` (see the module docstring).
+
+    The result's ``wall_seconds`` is the whole call: the swim, the rows, opening and closing the bag.
+    """
+    wall0 = time.perf_counter()
     from ..bag.metadata import TopicInfo
     from ..bag.writer import BagWriter
     from ..sim.cdr import default_message, serialize
-    from ..sim.offline import LATCHED, STREAM
-    from ..sim.rows import ORDER, TOPIC_NAMES, TOPIC_TYPES, OutputRows
+    from ..sim.offline import BLOCK, LATCHED, STREAM
+    from ..sim.rows import ORDER, TOPIC_NAMES, TOPIC_TYPES
     from ..bag.mcap_file import MESSAGE_RECORD
     if not 0 < rate <= 1e4:
         raise ValueError(f'rate must be in (0, 1e4] Hz (got {rate:g})')
     marker_every = max(1, int(round(rate / marker_rate))) if marker_rate > 0 else 0
     goal = check_goal(goal)
-    rows = OutputRows(swimmer, world_frame, body_frame)
+    rows = _output_rows(swimmer, world_frame, body_frame)
     start_ns = time.time_ns()
     bag = BagWriter(bag_dir, sync=False, chunk_crc=False)
-    state = {'k': 0}
+    state = {'k': 0, 'written': 0}
     try:
         gp = default_message('geometry_msgs/msg/PoseStamped')
         gp.header.frame_id = world_frame
@@ -196,24 +213,39 @@ def navigate_to_bag(swimmer, library, goal, bag_dir, *, rate=100.0, marker_rate=
             names[key] = name if name.startswith('/') else '/' + name
             ids[key] = bag.add_topic(TopicInfo(names[key], TOPIC_TYPES[key], (STREAM,)))
 
-        def write(nav, rec):
-            k1 = int(math.floor(rec.t1 * rate + 1e-9))
-            k = np.arange(state['k'], k1 + (1 if nav.done or len(nav.swim.records) >= nav.max_cycles else 0))
-            k = k[k / rate <= rec.t1 + 1e-12]
-            if not k.size:
+        pending = []            # per cycle the outputs at its output steps, written BLOCK steps at a time
+
+        holder = {}
+
+        def flush():
+            if not pending:
                 return
-            times = k / rate
-            out = nav.swim.outputs(times)
-            stamps = np.round(times * 1e9).astype(np.int64)
-            r = rows.serialize(out, stamps, int(k[0]), 1, marker_every, True, head=MESSAGE_RECORD.itemsize)
+            swim = holder['swim']
+            out = swim.outputs_of(pending)
+            pending.clear()
+            k0 = state['written']
+            stamps = np.round(out['t'] * 1e9).astype(np.int64)
+            r = rows.serialize(out, stamps, k0, 1, marker_every, True, head=MESSAGE_RECORD.itemsize)
             for key in ids:
                 if r.get(key) is not None:
                     idx = r['index_' + key]
                     bag.write_many(ids[key], r[key], start_ns + stamps[idx], header_room=True)
+            state['written'] = k0 + stamps.size
+
+        def write(nav, rec):
+            k = np.arange(state['k'], int(math.floor(rec.t1 * rate + 1e-9)) + 1)    # the steps up to t1
+            k = k[k / rate <= rec.t1 + 1e-12]
+            if not k.size:
+                return
+            pending.append(nav.swim.samples(k / rate))
+            holder['swim'] = nav.swim
             state['k'] = int(k[-1]) + 1
+            if state['k'] - state['written'] >= BLOCK:
+                flush()
 
         res = navigate(swimmer, library, goal, tolerance=tolerance, blend=blend, start=start, max_cycles=max_cycles,
                        law=law, on_cycle=write)
+        flush()
         path = default_message('nav_msgs/msg/Path')
         path.header.frame_id = world_frame
         for p in res.boundaries:
@@ -229,6 +261,7 @@ def navigate_to_bag(swimmer, library, goal, bag_dir, *, rate=100.0, marker_rate=
         bag.close()
         raise
     bag.close()
+    res.wall_seconds = time.perf_counter() - wall0
     return res
 
 

@@ -78,6 +78,10 @@ class BodyFrame:
         r = np.asarray(r, float)
         return np.zeros(r.shape[:-1] + (3,)), np.zeros(r.shape[:-1] + (3, r.shape[-1]))
 
+    def pose_offset(self, r):
+        """beta(r) (..., 3) alone (offset without its derivative)."""
+        return self.offset(r)[0]
+
     def connection(self, r, A_middle=None):
         r = np.asarray(r, float)
         if A_middle is None:
@@ -98,6 +102,13 @@ class ComMeanFrame(BodyFrame):
         beta[..., 2] -= heading0
         dbeta = np.einsum('l,...lcm->...cm', w, dq)
         return beta, dbeta
+
+    def pose_offset(self, r):
+        q = self.swimmer.link_kinematics(np.asarray(r, float), order=0)[0]
+        w, heading0 = _com_weights(self.swimmer)
+        beta = np.einsum('l,...lc->...c', w, q)
+        beta[..., 2] -= heading0
+        return beta
 
 
 @lru_cache(maxsize=256)
