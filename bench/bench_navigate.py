@@ -3,7 +3,7 @@ distance against the fully actuated swimmer, robustness to model error, and the 
 
     ./run env python bench/bench_navigate.py [--swimmers purcell,tlink] [--distances 0.3,1] [--bearings 8]
                                              [--errors 1,1:1.2,1.2:0.8,0.8] [--law pursuit|lookahead]
-                                             [--max-cycles 1500] [--json FILE]
+                                             [--max-cycles 1500] [--json FILE] [--speed-only] [--repeat 3]
 
 Goals at ``--bearings`` bearings (0 = straight ahead in the swimmer's direction of travel, counter-
 clockwise) and each distance (BL), from rest on the limit cycle of the first gait, pose (0, 0, 0).
@@ -13,6 +13,13 @@ drag-ratio scale of the simulated body against the library's model) it prints ev
 median and worst time / lower bound, energy per unit straight-line distance and the fully actuated
 swimmer's at the same power (its library figure sqrt(P) / (|g|/s) on the straight gait: a lower
 bound for it, no turns), and the wall time and real-time factor with the load average.
+
+The speed figure (per swimmer, the exact model; ``--speed-only``: only it): the real-time factor
+(seconds swum per wall second) and the wall time per cycle of the swim alone (``navigate``) and
+with the bag (``navigate_to_bag``: the 100 Hz rows written to a bag in a temporary directory, the
+whole call timed: rows, opening and closing the bag), for every goal above together and for the
+README's example goal (0.5, 0.5) alone; each the best of ``--repeat`` runs, in this process (imports
+and the libraries loaded before), with the load average.
 """
 from __future__ import annotations
 
@@ -38,6 +45,44 @@ def goals(distances, bearings, law, pose):
     return out
 
 
+def _best(run, repeat):
+    """(result of the last run, best wall seconds of ``repeat`` runs)."""
+    best, res = math.inf, None
+    for _ in range(max(1, repeat)):
+        t0 = time.perf_counter()
+        res = run()
+        best = min(best, time.perf_counter() - t0)
+    return res, best
+
+
+def speed_figure(name, model, lib, targets, args):
+    """Real-time factor and wall time per cycle of the swim alone and with the bag (see the module docstring)."""
+    import shutil
+    import tempfile
+    from passive_swimmer_ros.navigation.navigate import navigate, navigate_to_bag
+    tmp = tempfile.mkdtemp(prefix='bench_navigate_')
+    count = [0]
+
+    def bag_dir():
+        count[0] += 1
+        return os.path.join(tmp, f'bag{count[0]}')
+    try:
+        navigate(model, lib, targets[0][2], max_cycles=3, law=args.law)               # warm (first calls)
+        for label, goals in (('every goal above', [g for _, _, g in targets]), ('goal (0.5, 0.5)', [(0.5, 0.5)])):
+            res, alone = _best(lambda: [navigate(model, lib, g, max_cycles=args.max_cycles, law=args.law)
+                                        for g in goals], args.repeat)
+            _, bagged = _best(lambda: [navigate_to_bag(model, lib, g, bag_dir(), max_cycles=args.max_cycles,
+                                                       law=args.law) for g in goals], args.repeat)
+            swum = sum(r.time for r in res)
+            cycles = sum(r.cycles for r in res)
+            print(f'  [speed, {name}, {args.law}, {label}] {swum:.1f} s swum in {cycles} cycles: swim alone '
+                  f'{alone:.3f} s wall = {swum / alone:.0f}x real time ({alone / cycles * 1e3:.2f} ms per cycle); '
+                  f'with the bag {bagged:.3f} s = {swum / bagged:.0f}x ({bagged / cycles * 1e3:.2f} ms per cycle); '
+                  f'best of {args.repeat}, load {os.getloadavg()[0]:.1f}', flush=True)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--swimmers', default='purcell,tlink')
@@ -47,6 +92,8 @@ def main(argv=None) -> int:
     ap.add_argument('--max-cycles', type=int, default=1500)
     ap.add_argument('--law', default='pursuit', choices=('pursuit', 'lookahead'))
     ap.add_argument('--json', help='write every row to this JSON file')
+    ap.add_argument('--speed-only', action='store_true', help='only the real-time factor figure')
+    ap.add_argument('--repeat', type=int, default=3, help='runs of the speed figure (the best counts)')
     args = ap.parse_args(argv)
     from passive_swimmer_ros.navigation.library import shipped_library
     from passive_swimmer_ros.navigation.navigate import navigate
@@ -67,7 +114,7 @@ def main(argv=None) -> int:
         print(f'{name}: kappa_max {lib.kappa_max:.4g} rad/BL, top speed {lib.top_speed:.5g} BL/s, fastest turn '
               f'{lib.max_turn_rate:.4g} rad/s, power {lib.power_budget:.4g}; fully actuated straight at that power: '
               f'energy per BL {fa_epd:.4g}')
-        for err in args.errors.split(':'):
+        for err in ([] if args.speed_only else args.errors.split(':')):
             ks, kd = (float(v) for v in err.split(','))
             sim = model.scaled_stiffness(ks)
             sim = dataclasses.replace(sim, drag_ratio=sim.drag_ratio * kd)
@@ -94,6 +141,7 @@ def main(argv=None) -> int:
                   f'the fully actuated straight figure), worst {epd.max():.4g}; {sim_s:.0f} s swum in {wall:.1f} s '
                   f'wall = {sim_s / wall:.0f}x real time (load {os.getloadavg()[0]:.1f})', flush=True)
             rows += res_rows
+        speed_figure(name, model, lib, targets, args)
     if args.json:
         with open(args.json, 'w') as fh:
             json.dump(rows, fh, indent=1)

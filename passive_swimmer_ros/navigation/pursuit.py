@@ -112,15 +112,16 @@ class PurePursuit:
         travel frame; in the pursuit regime, the entry whose own arc (from its own start tangent)
         passes nearest the goal.
         """
+        pose = tuple(float(v) for v in pose[:3])      # Python floats: the same arithmetic as numpy's scalars
+        goal = (float(goal[0]), float(goal[1]))
         kd, mode = self._desired(pose, goal)
         k = self.geo.curvature
         if mode == 'straight':
             return self.straight
         if mode == 'sharp':
             return int(np.argmax(k)) if kd > 0 else int(np.argmin(k))
-        miss = np.empty(len(self.geo.chord))
-        for i, (tangent, ki) in enumerate(zip(self.geo.tangent, k)):
-            miss[i] = abs(ki - self.desired_curvature(pose, goal, tangent))
+        miss = [abs(ki - self.desired_curvature(pose, goal, tangent))
+                for tangent, ki in zip(self.geo.tangent.tolist(), k.tolist())]
         return int(np.argmin(miss))
 
     def bearing(self, pose, goal) -> float:

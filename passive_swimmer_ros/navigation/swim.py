@@ -38,7 +38,7 @@ from ..physics.cycle_solver import DEFAULT_REUSE, CycleSolver
 from ..physics.gait_input import Drive, Gait
 from ..physics.frames import make_frame
 from ..physics.passive import assemble
-from ..physics.reconstruction import se2_between, se2_compose
+from ..physics.reconstruction import se2_between
 from ..physics.simulation import StateLayout, SwimmerSim
 
 DEFAULT_BLEND = 0.5
@@ -136,7 +136,10 @@ class SwitchingSwim:
         return assemble(self.sw, np.reshape(ra, (1, -1)), np.reshape(passive, (1, -1)))[0]
 
     def _frame_pose(self, alpha, pose):
-        return se2_compose(pose, self.frame.pose_offset(alpha))
+        """se2_compose(pose, beta(alpha)) for one pose (the same operations on numbers)."""
+        b = self.frame.pose_offset(alpha)
+        c, s = np.cos(pose[2]), np.sin(pose[2])
+        return np.array([pose[0] + c * b[0] - s * b[1], pose[1] + s * b[0] + c * b[1], pose[2] + b[2]])
 
     def _gait(self, i):
         if i not in self._gaits:

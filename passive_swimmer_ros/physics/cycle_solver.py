@@ -282,11 +282,13 @@ class CycleSolver:
             ra, rad = self.drive_columns(drive, nodes)
         calls = 0
         while True:
-            got = self._newton(cuts, R0, guess, jac, ra, rad)
+            H = np.diff(cuts)
+            HQ = H[:, None, None] * self.cheb.Q[None]                  # (m, n, n): the pieces' integration
+            got = self._newton(HQ, R0, guess, jac, ra, rad)
             if got is not None:
                 R, S, jac, F, geo, c = got
                 calls += c
-                Y, tails = self._reconstruct(cuts, R, F, geo, ra, rad)
+                Y, tails = self._reconstruct(H, HQ, R, F, geo, ra, rad)
                 bad = tails > self.tol
                 if not bad.any():
                     break
@@ -390,15 +392,14 @@ class CycleSolver:
             dF = -np.einsum('nij,njq->niq', inv, src)
         return F, dF, (A, M)
 
-    def _newton(self, cuts, R0, guess, jac, ra, rad):
+    def _newton(self, HQ, R0, guess, jac, ra, rad):
         """(R (m, n, P), dR/dR0, the Newton matrix (a _Linear), F and (A, M) at R, calls), or None if
-        Newton fails.  ``guess``: the start (None: R0 at every node); ``jac``: the Newton matrix to
-        start with (None: computed at the start).
+        Newton fails, on the pieces of integration matrices HQ (m, n, n).  ``guess``: the start (None:
+        R0 at every node); ``jac``: the Newton matrix to start with (None: computed at the start).
         """
-        sw, cb = self.sw, self.cheb
-        P, n = len(self._p), cb.n
-        m = len(cuts) - 1
-        HQ = np.diff(cuts)[:, None, None] * cb.Q[None]            # (m, n, n)
+        sw = self.sw
+        m, n, _ = HQ.shape
+        P = len(self._p)
         R = np.broadcast_to(R0, (m, n, P)).copy() if guess is None else guess
         res_prev, step, R_prev, lam = math.inf, None, None, 1.0
         calls = 0
@@ -440,7 +441,7 @@ class CycleSolver:
             return None
         return R, _sensitivity(jac.V), jac, F, geo, calls
 
-    def _reconstruct(self, cuts, R, F, geo, ra, rad):
+    def _reconstruct(self, H, HQ, R, F, geo, ra, rad):
         """Node values (m, n, W) in the start frame and each piece's error estimate (the Chebyshev tail of
         r_p, of the pose rates and of the driven angles), from the converged passive angles R, their
         rates F and (A, M) there, and the drive (ra, rad).
@@ -448,8 +449,6 @@ class CycleSolver:
         sw, cb, L = self.sw, self.cheb, self.layout
         m, n, P = R.shape
         nA = L.driven_count
-        H = np.diff(cuts)
-        HQ = H[:, None, None] * cb.Q[None]
         A, M = geo                                                       # (3, J, N), (J, J, N)
         rdT = assemble(sw, rad, F).T                                     # (J, N)
         xiT = -(A * rdT[None]).sum(axis=1)                               # (3, N)
