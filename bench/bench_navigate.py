@@ -3,7 +3,8 @@ distance against the fully actuated swimmer, robustness to model error, and the 
 
     ./run env python bench/bench_navigate.py [--swimmers purcell,tlink] [--distances 0.3,1] [--bearings 8]
                                              [--errors 1,1:1.2,1.2:0.8,0.8] [--law pursuit|lookahead]
-                                             [--max-cycles 1500] [--json FILE] [--speed-only] [--repeat 3]
+                                             [--max-cycles 1500] [--json FILE] [--speed-only | --no-speed]
+                                             [--repeat 3]
 
 Goals at ``--bearings`` bearings (0 = straight ahead in the swimmer's direction of travel, counter-
 clockwise) and each distance (BL), from rest on the limit cycle of the first gait, pose (0, 0, 0).
@@ -18,8 +19,8 @@ The speed figure (per swimmer, the exact model; ``--speed-only``: only it): the 
 (seconds swum per wall second) and the wall time per cycle of the swim alone (``navigate``) and
 with the bag (``navigate_to_bag``: the 100 Hz rows written to a bag in a temporary directory, the
 whole call timed: rows, opening and closing the bag), for every goal above together and for the
-README's example goal (0.5, 0.5) alone; each the best of ``--repeat`` runs, in this process (imports
-and the libraries loaded before), with the load average.
+README's example goal (0.5, 0.5) alone; each the best of ``--repeat`` runs, in this process (imports,
+the libraries and the bag's message layouts loaded before), with the load average.
 """
 from __future__ import annotations
 
@@ -93,6 +94,7 @@ def main(argv=None) -> int:
     ap.add_argument('--law', default='pursuit', choices=('pursuit', 'lookahead'))
     ap.add_argument('--json', help='write every row to this JSON file')
     ap.add_argument('--speed-only', action='store_true', help='only the real-time factor figure')
+    ap.add_argument('--no-speed', action='store_true', help='without the real-time factor figure')
     ap.add_argument('--repeat', type=int, default=3, help='runs of the speed figure (the best counts)')
     args = ap.parse_args(argv)
     from passive_swimmer_ros.navigation.library import shipped_library
@@ -141,7 +143,8 @@ def main(argv=None) -> int:
                   f'the fully actuated straight figure), worst {epd.max():.4g}; {sim_s:.0f} s swum in {wall:.1f} s '
                   f'wall = {sim_s / wall:.0f}x real time (load {os.getloadavg()[0]:.1f})', flush=True)
             rows += res_rows
-        speed_figure(name, model, lib, targets, args)
+        if not args.no_speed:
+            speed_figure(name, model, lib, targets, args)
     if args.json:
         with open(args.json, 'w') as fh:
             json.dump(rows, fh, indent=1)
