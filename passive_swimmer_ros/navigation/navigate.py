@@ -213,15 +213,12 @@ def navigate_to_bag(swimmer, library, goal, bag_dir, *, rate=100.0, marker_rate=
             names[key] = name if name.startswith('/') else '/' + name
             ids[key] = bag.add_topic(TopicInfo(names[key], TOPIC_TYPES[key], (STREAM,)))
 
-        pending = []            # per cycle the outputs at its output steps, written BLOCK steps at a time
-
-        holder = {}
+        pending = []            # per cycle the samples at its output steps, converted and written BLOCK steps at a time
 
         def flush():
             if not pending:
                 return
-            swim = holder['swim']
-            out = swim.outputs_of(pending)
+            out = state['swim'].outputs_of(pending)
             pending.clear()
             k0 = state['written']
             stamps = np.round(out['t'] * 1e9).astype(np.int64)
@@ -238,7 +235,7 @@ def navigate_to_bag(swimmer, library, goal, bag_dir, *, rate=100.0, marker_rate=
             if not k.size:
                 return
             pending.append(nav.swim.samples(k / rate))
-            holder['swim'] = nav.swim
+            state['swim'] = nav.swim
             state['k'] = int(k[-1]) + 1
             if state['k'] - state['written'] >= BLOCK:
                 flush()
