@@ -15,8 +15,13 @@ from passive_swimmer_ros.nodes.environment import ros_environment
 pytestmark = pytest.mark.ros
 
 
-@pytest.mark.parametrize('delay', [0.15, 0.4, 0.8])
+@pytest.mark.parametrize('delay', [0.15, 0.2, 0.25, 0.3, 0.4, 0.8])
 def test_ctrl_c_during_start_up_prints_one_line(delay):
+    """A Ctrl-C while the node imports (numpy, rclpy, messages) or starts: exit 0, no traceback, and
+    at most the one start-up line.  Measured before the node deferred such signals: one in ~30 starts
+    interrupted inside rclpy's import of its C extension, which then exited 1 claiming the library was
+    missing, or swallowed the interrupt and ran on (CI timed out waiting for it).
+    """
     env = ros_environment(new_domain())
     proc = subprocess.Popen([sys.executable, '-m', 'passive_swimmer_ros.nodes.gait_optimizer'], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)

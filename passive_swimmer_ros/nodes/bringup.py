@@ -571,6 +571,10 @@ def main(args=None) -> int:
     # which inherits SIGINT ignored)
     signal.signal(signal.SIGINT, _interrupt)
     signal.signal(signal.SIGTERM, _interrupt)
+    from passive_swimmer_ros.nodes import startup_signal
+    if startup_signal() is not None:        # stopped while the modules imported: no child started yet
+        print('passive_swimmer_bringup: interrupted during start-up', file=sys.stderr)
+        return 130
     try:
         b = Bringup(a)
     except BringupError as exc:

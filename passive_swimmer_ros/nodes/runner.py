@@ -34,6 +34,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
+from passive_swimmer_ros.nodes import startup_signal
 from passive_swimmer_ros.nodes.environment import ensure_ament_prefix
 
 STOP_GRACE = 1.7          # s from the first stop request to a forced exit
@@ -226,6 +227,11 @@ def run_node(name: str, build: Callable[[list], RunnableNode], args: Sequence[st
     ensure_ament_prefix()
     stopper = _Stopper(name)
     previous = {s: signal.signal(s, stopper) for s in (signal.SIGINT, signal.SIGTERM)}
+    if startup_signal() is not None:      # stopped while the node's modules imported: nothing runs yet
+        for sig, handler in previous.items():
+            signal.signal(sig, signal.SIG_IGN if args is None else handler)
+        print(f'{name}: interrupted during start-up', file=sys.stderr, flush=True)
+        return 0
     stopper.watch_parent(die_with_parent())
     try:
         rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
