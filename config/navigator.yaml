@@ -25,3 +25,7 @@
     world_frame: world
     # The simulator's ~/status topic: a gait it rejects or a failed simulation ends the goal. Allowed: a string.
     simulator_status: swimmer_simulator/status
+    # When a goal ends (reached, cancelled, not reached, failed; not when a new goal preempts it) call the simulator's ~/hold: the swimmer stops at its gait's next phase 0; the next goal swims again. Allowed: true or false.
+    hold_at_end: false
+    # The simulator's ~/hold service (std_srvs/Trigger), called with hold_at_end. Allowed: a string.
+    simulator_hold: swimmer_simulator/hold

@@ -337,6 +337,11 @@ NAVIGATOR_PARAMS = (
               'string'),
     ParamSpec('simulator_status', 'swimmer_simulator/status', "The simulator's ~/status topic: a gait it rejects or "
               'a failed simulation ends the goal.', 'string', read_only=True),
+    ParamSpec('hold_at_end', False, "When a goal ends (reached, cancelled, not reached, failed; not when a new goal "
+              "preempts it) call the simulator's ~/hold: the swimmer stops at its gait's next phase 0; the next "
+              'goal swims again.', 'bool'),
+    ParamSpec('simulator_hold', 'swimmer_simulator/hold', "The simulator's ~/hold service (std_srvs/Trigger), "
+              'called with hold_at_end.', 'string', read_only=True),
 )
 
 

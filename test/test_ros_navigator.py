@@ -249,6 +249,54 @@ def test_goal_pose_alone_reaches_a_goal_without_the_interface_package():
     assert 'the action ~/swim_to is skipped; goals on /goal_pose' in nav.output()
 
 
+def test_hold_at_end_stops_the_swimmer_at_a_reached_goal_and_the_next_goal_swims_again():
+    """hold_at_end: a reached goal calls the simulator's ~/hold (the driven joint comes to rest); a new
+    goal sends its first gait again and the swimmer swims on.
+    """
+    from diagnostic_msgs.msg import DiagnosticStatus
+    from geometry_msgs.msg import PoseStamped
+    from sensor_msgs.msg import JointState
+
+    domain = new_domain()
+    sim = NodeProcess.module(SIM, domain, ros_args=['-p', f'real_time_factor:={RTF}', '-p', 'rate:=50.0',
+                                                    '-p', 'marker_rate:=0.0'])
+    nav = NodeProcess.module(NAV, domain, ros_args=['-p', 'hold_at_end:=true'])
+    try:
+        with RosClient(domain) as cl:
+            status = cl.collect(DiagnosticStatus, '/navigator/status', latched=True)
+            sim_status = cl.collect(DiagnosticStatus, '/swimmer_simulator/status', latched=True)
+            js = cl.collect(JointState, 'joint_states')
+            pub = cl.node.create_publisher(PoseStamped, '/goal_pose', 10)
+            cl.spin_until(lambda: pub.get_subscription_count() >= 1 and status, 30, 'navigator up', nav)
+
+            def send(distance):
+                goal = PoseStamped()
+                goal.header.frame_id = 'world'
+                goal.pose.position.x, goal.pose.position.y = _ahead(distance)
+                goal.pose.orientation.w = 1.0
+                pub.publish(goal)
+            send(0.15)
+            cl.spin_until(lambda: _latest(status)['state'] in ('reached', 'failed'), 60, 'the goal reached', nav)
+            assert _latest(status)['state'] == 'reached', _latest(status)
+            cl.spin_until(lambda: sim_status and _latest(sim_status).get('holding') is True
+                          and 'next_gait_at' not in _latest(sim_status), 30, 'the simulator holding', sim)
+            cl.spin_for(1.0)                                   # past the blend (0.1 s of wall time at RTF 10)
+            n = len(js)
+            cl.spin_for(0.5)
+            held = np.array([m.position[0] for m in js[n:]])
+            assert held.size > 10 and np.ptp(held) < 1e-9, np.ptp(held)
+            send(0.3)                                          # the next goal: the first gait is sent again
+            cl.spin_until(lambda: _latest(sim_status).get('holding') is False, 30, 'swimming again', sim)
+            n = len(js)
+            cl.spin_for(0.5)
+            assert np.ptp([m.position[0] for m in js[n:]]) > 0.05
+    finally:
+        rcs = [p.stop() for p in (nav, sim)]
+    for p, rc in zip((nav, sim), rcs):
+        assert_clean_exit(p, rc)
+    assert 'hold: asked the simulator to stop' in nav.output()
+
+
 def test_a_goal_behind_is_reached_with_the_gait_the_simulator_reports():
     """0.3 BL straight behind (Purcell travels towards -x): a turn-about of about 50 cycles.  The navigator
     follows the simulator's status to know which gait runs from which stamp, measures only whole cycles of

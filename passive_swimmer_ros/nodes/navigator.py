@@ -8,7 +8,8 @@ gait_switches) and ``/goal_pose`` (geometry_msgs/PoseStamped, what RViz's and Fo
 tools publish; works without the interface package).  One goal at a time: a new goal (either
 way) preempts the running one, which ends ABORTED ("preempted").  Cancel is honoured within
 0.05 s (the goal ends CANCELED; the swimmer keeps swimming the last gait: a passive swimmer has
-no gait that stands still; the simulator's ``~/hold`` brings its drive to rest).
+no gait that stands still; the simulator's ``~/hold`` brings its drive to rest, and with
+``hold_at_end`` the navigator calls it when a goal ends).
 
 It follows the simulator's ``pose`` and ``joint_states`` (the shape: the library's frame, the
 body centroid, is the base pose composed with the frame offset of the shape at the same stamp),
@@ -45,6 +46,7 @@ from nav_msgs.msg import Path
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -170,6 +172,8 @@ class NavigatorNode(RunnableNode):
                                                callback_group=streams)
         self.sub_goal = self.create_subscription(PoseStamped, '/goal_pose', self._on_goal_pose, INPUT_QOS,
                                                  callback_group=self._goals_group)
+        self.cli_hold = self.create_client(Trigger, self.params.values['simulator_hold'],
+                                           callback_group=self._goals_group)
         self.sub_sim = self.create_subscription(DiagnosticStatus, self.params.values['simulator_status'],
                                                 self._on_simulator_status, LATCHED_QOS,
                                                 callback_group=self._goals_group)
@@ -239,7 +243,7 @@ class NavigatorNode(RunnableNode):
         with self._lock:
             old = self.goal
             if old is not None:
-                self._end(old, online.NOT_REACHED, 'preempted by a new goal')
+                self._end(old, online.NOT_REACHED, 'preempted by a new goal', hold=False)
             self._goals += 1
             nav = online.OnlineNavigation(self.library, spec, self.params.values['law'])
             if self._swum is not None:
@@ -263,8 +267,10 @@ class NavigatorNode(RunnableNode):
         self._publish_status()
         return goal
 
-    def _end(self, goal: Goal, code: int, message: str):
-        """Finish ``goal`` (lock held or not); idempotent."""
+    def _end(self, goal: Goal, code: int, message: str, hold: bool = True):
+        """Finish ``goal`` (lock held or not); idempotent.  With hold_at_end (and ``hold``: not for a
+        preempted goal or a shutdown) the simulator is asked to stop swimming.
+        """
         with self._lock:
             if goal.done.is_set():
                 return
@@ -275,6 +281,8 @@ class NavigatorNode(RunnableNode):
                 self.state = {online.NONE: 'reached', online.CANCELED: 'cancelled'}.get(code, 'failed')
                 self.state_message = f'goal {goal.number}: {message}'
             goal.done.set()
+            if hold and self.goal is None and self.params.values['hold_at_end']:
+                self._hold_simulator()
         text = f'goal {goal.number} ({goal.source}): {message}'
         if code in (online.NONE, online.CANCELED):      # (one severity per call site: rclpy refuses to mix them)
             self.get_logger().info(text)
@@ -303,7 +311,7 @@ class NavigatorNode(RunnableNode):
             if handle.is_cancel_requested:
                 self._end(goal, online.CANCELED, f'cancelled after {goal.nav.cycles} cycles')
             elif self.stop_event.is_set():
-                self._end(goal, online.UNKNOWN, 'node shutting down')
+                self._end(goal, online.UNKNOWN, 'node shutting down', hold=False)
             else:
                 self._send_feedback(goal)
         self._send_feedback(goal)
@@ -502,6 +510,17 @@ class NavigatorNode(RunnableNode):
         else:
             self._publish_status()
 
+    def _hold_simulator(self) -> None:
+        """Ask the simulator to stop at its gait's next phase 0 (not waited for); the next goal's first gait
+        is sent again even if it is the last one sent.
+        """
+        self._published_entry = None
+        if self.cli_hold.service_is_ready():
+            self.cli_hold.call_async(Trigger.Request())
+            self.get_logger().info('hold: asked the simulator to stop at its next phase 0')
+        else:
+            self.get_logger().warning(f"hold: the simulator's {self.params.values['simulator_hold']} is not available")
+
     # ------------------------------------------------------------------ publishing
     def _publish_gait(self, i: int):
         if i == self._published_entry:
@@ -601,7 +620,7 @@ class NavigatorNode(RunnableNode):
         with self._lock:
             goal = self.goal
         if goal is not None:
-            self._end(goal, online.UNKNOWN, 'node shutting down')
+            self._end(goal, online.UNKNOWN, 'node shutting down', hold=False)
 
 
 def main(args=None) -> int:
