@@ -255,8 +255,9 @@ class NavigatorNode(RunnableNode):
                                   + (f', heading {spec.heading:.3g} rad' if spec.heading is not None else '')
                                   + f', tolerance {spec.tolerance:g} BL')
             fresh = self.last_pose_wall is not None and time.monotonic() - self.last_pose_wall < 1.0
-            if not fresh:
-                # nothing swims (or nothing we see): start the first gait now, decide at the first pose
+            if not fresh or self._published_entry is None:
+                # nothing swims (or nothing we see, or the swimmer holds): start the first gait now, decide at
+                # the first pose
                 i = nav.first_entry(self.last_frame_pose)
                 self._publish_gait(i)
                 nav.current = i
