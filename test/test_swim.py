@@ -132,7 +132,7 @@ def test_gait_switch_cycle_boundary_holds_a_new_gait_until_the_running_gaits_pha
     assert t_b - t0 > 0.1
     swim.submit_gait('b', gait_maker(0.5 * DRIVE, period=1.0))
     swim.handle_requests()
-    assert swim.gait.period == T and swim.pending[1] == pytest.approx(t_b)
+    assert swim.gait.period == T and swim.pending.t_switch == pytest.approx(t_b)
     assert swim.status()[2]['next_gait_at'] == pytest.approx(t_b) and log.said('gait queued')
     run(swim, t_b - 0.05)
     assert swim.gait.period == T and swim.t_now() < t_b               # the batch stopped before the switch

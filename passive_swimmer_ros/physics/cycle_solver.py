@@ -46,7 +46,7 @@ import numpy as np
 from ..errors import Failure
 from .gait_input import _smoothstep
 from .passive import assemble
-from .simulation import StateLayout, _Cheb
+from .simulation import StateLayout, _Cheb, drive_columns
 from .swimmer import _local_soa
 
 DEFAULT_NODES = 32
@@ -208,16 +208,6 @@ class CycleSolver:
         return dict(t=t, alpha=assemble(sw, ra, rp), alpha_dot=assemble(sw, rad, y[:, L.passive_rate]), tau=tau,
                     pose=y[:, L.pose], xi=y[:, L.xi], energy=y[:, L.energy])
 
-    def drive_columns(self, drive, t):
-        """Driven angles and rates at times t, (m, A) each."""
-        ra, rad = drive(t)
-        if np.ndim(ra) == np.ndim(t):
-            ra, rad = ra[..., None], rad[..., None]
-        if ra.shape[-1] != self.layout.driven_count:
-            raise ValueError(f'the drive moves {ra.shape[-1]} joint(s); swimmer {self.sw.name!r} drives '
-                             f'{self.layout.driven_count}')
-        return ra, rad
-
     # ------------------------------------------------------------------ the interval
     def _cuts(self, drive, t0, t1) -> np.ndarray:
         """Piece boundaries relative to t0: the drive's breakpoints within, then pieces <= piece x period."""
@@ -279,7 +269,7 @@ class CycleSolver:
             cuts = self._cuts(drive, t0, t1)
             nodes = self._nodes(t0, cuts)
             guess = self._blended_guess(drive, t0, nodes, cuts, R0, hint, previous_hint)
-            ra, rad = self.drive_columns(drive, nodes)
+            ra, rad = drive_columns(drive, nodes, self.sw, self.layout)
         calls = 0
         while True:
             H = np.diff(cuts)
@@ -306,7 +296,7 @@ class CycleSolver:
                                        0.5 * float(np.min(np.diff(cuts)[bad])) * (1 + 1e-9))
             guess = None if guess is None else self._guess_from(*guess, np.zeros_like(R0), new, True)
             cuts, jac = new, None
-            ra, rad = self.drive_columns(drive, self._nodes(t0, cuts))
+            ra, rad = drive_columns(drive, self._nodes(t0, cuts), self.sw, self.layout)
             self.stats['refined'] += 1
         self._last = _Memo(cuts, R0.copy(), R, S, jac, Y, ra, rad)
         if key is not None:

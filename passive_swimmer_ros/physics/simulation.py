@@ -193,6 +193,17 @@ class _Replay:
     index: int = 0
 
 
+def drive_columns(drive, t, swimmer, layout):
+    """Driven angles and rates of ``drive`` at times t, (m, A) each (ValueError: not the swimmer's driven joints)."""
+    ra, rad = drive(t)
+    if np.ndim(ra) == np.ndim(t):
+        ra, rad = ra[..., None], rad[..., None]
+    if ra.shape[-1] != layout.driven_count:
+        raise ValueError(f'the drive moves {ra.shape[-1]} joint(s); swimmer {swimmer.name!r} drives '
+                         f'{layout.driven_count}')
+    return ra, rad
+
+
 class SwimmerSim:
     """Exact passive-swimmer dynamics under a Drive, integrated chunk by chunk (no ROS)."""
 
@@ -304,14 +315,7 @@ class SwimmerSim:
         return self._outputs(t, self._eval(t))
 
     def _drive_columns(self, t):
-        """Driven angles and rates at times t, (m, A) each."""
-        ra, rad = self.drive(t)
-        if np.ndim(ra) == np.ndim(t):
-            ra, rad = ra[..., None], rad[..., None]
-        if ra.shape[-1] != self.layout.driven_count:
-            raise ValueError(f'the drive moves {ra.shape[-1]} joint(s); swimmer {self.sw.name!r} drives '
-                             f'{self.layout.driven_count}')
-        return ra, rad
+        return drive_columns(self.drive, t, self.sw, self.layout)
 
     def _outputs(self, t, y):
         L = self.layout

@@ -24,7 +24,7 @@ import re
 import threading
 import time
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from typing import Callable
 
 import numpy as np
@@ -117,6 +117,16 @@ class Hold:
     pass
 
 
+@dataclass(frozen=True)
+class Held:
+    """A gait held until ``t_switch`` (the running gait's next phase 0); ``hold``: a hold's still drive."""
+
+    gait: Gait
+    t_switch: float
+    prediction: dict = field(default_factory=dict)
+    hold: bool = False
+
+
 HOLD_PERIOD = 1.0   # s: the "period" of the still drive a hold swims (its cycles are counted like any gait's)
 
 
@@ -170,9 +180,8 @@ class Swim:
         self.gait: Gait | None = None
         self.drive: Drive | None = None
         self.prediction: dict = {}
-        self.pending: tuple | None = None   # a gait held for a cycle boundary: (gait, t_switch, prediction)
-        self._hold_pending = False          # the held gait is a hold's still drive
-        self._holding = False               # the running gait is
+        self.pending: Held | None = None    # a gait held for a cycle boundary
+        self._holding = False               # the running gait is a hold's still drive
         self.cycle: CycleLog | None = None
         self.state = 'waiting'
         self.last_reason = ''
@@ -251,14 +260,14 @@ class Swim:
             if isinstance(req, NewGait):
                 if self._defer(req.gait):
                     continue
-                self.pending, self._hold_pending = None, False
+                self.pending = None
                 self._start_gait(req.gait)
             elif isinstance(req, PredictionReady):
                 if req.gait is self.gait:
                     self.prediction = req.prediction
                     self.on_status(OK)
-                elif self.pending is not None and req.gait is self.pending[0]:
-                    self.pending = (*self.pending[:2], req.prediction)
+                elif self.pending is not None and req.gait is self.pending.gait:
+                    self.pending = replace(self.pending, prediction=req.prediction)
             elif isinstance(req, GaitRejected):
                 self.last_reason = f'gait rejected: {req.reason}'
                 self.on_status(WARN)
@@ -277,7 +286,7 @@ class Swim:
                 or self.sim is None:
             return False
         t_switch = self.drive.first_boundary(self.t_now())
-        self.pending, self._hold_pending = (gait, t_switch, {}), False
+        self.pending = Held(gait, t_switch)
         self.log.info(f'gait queued: it takes over at t = {t_switch:.6g} s, the running gait\'s next phase 0')
         return True
 
@@ -293,26 +302,24 @@ class Swim:
         angles = self.drive(np.array([t_switch]))[0][0]
         with self._gait_lock:                       # the gait that ran may be sent again to swim on
             self._last_gait = self._last_message = None
-        self.pending = (still_gait(self.sw, angles), t_switch, {})
-        self._hold_pending = True
+        self.pending = Held(still_gait(self.sw, angles), t_switch, hold=True)
         self.log.info(f'hold: the drive stops at t = {t_switch:.6g} s (the running gait\'s next phase 0)')
         self.on_status(OK)
 
     @property
     def holding(self) -> bool:
         """A hold is running or held for the next phase 0."""
-        return self._hold_pending or self._holding
+        return self._holding or (self.pending is not None and self.pending.hold)
 
     def _switch_due(self, times):
         """The output times before a held gait's switch; the gait is started once no output before it is left."""
-        gait, t_switch, prediction = self.pending
-        if times[0] < t_switch - 1e-9:
-            return times[times < t_switch - 1e-9]
+        held = self.pending
+        if times[0] < held.t_switch - 1e-9:
+            return times[times < held.t_switch - 1e-9]
         self.pending = None
-        hold, self._hold_pending = self._hold_pending, False
-        self._start_gait(gait, at=t_switch)
-        self._holding = hold
-        self.prediction = prediction
+        self._start_gait(held.gait, at=held.t_switch)
+        self._holding = held.hold
+        self.prediction = held.prediction
         return times
 
     def wait(self, timeout: float) -> None:
@@ -347,10 +354,9 @@ class Swim:
         """A gait held for a cycle boundary becomes the current gait (a reset or a failure ends the cycle);
         a held hold is dropped.
         """
-        if self.pending is not None and not self._hold_pending:
-            self.gait, self.prediction = self.pending[0], self.pending[2]
+        if self.pending is not None and not self.pending.hold:
+            self.gait, self.prediction = self.pending.gait, self.pending.prediction
         self.pending = None
-        self._hold_pending = False
 
     def t_now(self) -> float:
         return self.t_last if self.t_last is not None else 0.0
@@ -608,7 +614,7 @@ class Swim:
                          'cycles_completed': self.cycle.n,
                          'drive_coefficients': np.atleast_2d(self.gait.coefficients)})   # a row per driven joint
             if self.pending is not None:
-                vals['next_gait_at'] = float(self.pending[1])     # a gait (or a hold) is held for this time
+                vals['next_gait_at'] = float(self.pending.t_switch)     # a gait (or a hold) is held for this time
             vals['holding'] = self.holding
             if self.wall_start is not None:
                 now = time.monotonic()
