@@ -14,11 +14,10 @@ import pytest
 
 from ros_helpers import ROOT, NodeProcess, RosClient, assert_clean_exit, new_domain
 
+from passive_swimmer_ros.nodes import EXECUTABLES
 from passive_swimmer_ros.nodes.environment import ros_environment
 
 PKG = 'passive_swimmer_ros'
-EXECUTABLES = ('gait_optimizer', 'swimmer_simulator', 'bag_recorder', 'bag_player', 'passive_swimmer_bringup',
-               'navigator')
 MINE = {'gait_optimizer': 'passive_swimmer_ros.nodes.gait_optimizer',
         'swimmer_simulator': 'passive_swimmer_ros.nodes.swimmer_simulator',
         'passive_swimmer_bringup': 'passive_swimmer_ros.nodes.bringup'}
@@ -28,6 +27,14 @@ PREFIX = Path(sys.prefix)
 def _run(argv, timeout=60):
     return subprocess.run(argv, capture_output=True, text=True, timeout=timeout, env=ros_environment(new_domain()),
                           cwd=str(ROOT))
+
+
+def test_the_executables_table_is_setup_pys():
+    """nodes.EXECUTABLES (whose start-up defers stop signals) names exactly setup.py's node executables."""
+    import ast
+    tree = ast.parse((ROOT / 'setup.py').read_text())
+    table = next(n.value for n in tree.body if isinstance(n, ast.Assign) and n.targets[0].id == 'EXECUTABLES')
+    assert sorted(ast.literal_eval(table)) == sorted(EXECUTABLES)
 
 
 def test_lib_wrappers_and_console_scripts_are_installed():
