@@ -21,12 +21,16 @@ power (speed (g_x/s) sqrt(P)).
 """
 from __future__ import annotations
 
+from collections import OrderedDict
+
 import numpy as np
 
 from ..physics import fourier
 from ..physics.frames import make_frame
 from ..physics.passive import LimitCycleError, assemble, passive_cycle
 from ..physics.reconstruction import net_displacement
+
+EVALUATION_CACHE = 64   # distinct points whose evaluations a problem keeps (GaitProblem.evaluate)
 
 
 def _homog(q):
@@ -103,8 +107,7 @@ class GaitProblem:
         # waypoints), so that the continuous trajectory respects them between waypoints too
         self.F = fourier.interpolation_matrix(self.n, CONSTRAINT_OVERSAMPLING * self.n)
         self.evaluations = 0
-        self._cache_key = None
-        self._cache = None
+        self._cache = OrderedDict()
 
     def _displacement(self, r, rp, dr, drp, geo):
         """g (frame) and its tangent; r, rp (n, 2), dr, drp (P, n, 2)."""
@@ -125,17 +128,30 @@ class GaitProblem:
             if not hasattr(self, name):
                 raise AttributeError(f'{type(self).__name__} has no setting {name!r}')
             setattr(self, name, value)
-        self._cache_key = None
+        self._cache.clear()
 
     def evaluate(self, x):
-        """Objective f, gradient df, constraints and their Jacobian at x (cached for the last x)."""
+        """Objective f, gradient df, constraints and their Jacobian at x.
+
+        Cached for the last EVALUATION_CACHE distinct x, each with the passive response it found, which a
+        cache hit makes the warm start of the next solve: a point evaluated once evaluates the same again
+        (a passive chain's limit-cycle solve from another warm start can fail where this one succeeded,
+        measured on an eight-link chain driven hard; the SLSQP safeguard restarts from such points).
+        """
         x = np.asarray(x, float)
         key = x.tobytes()
-        if key != self._cache_key:
+        hit = self._cache.get(key)
+        if hit is None:
             self.evaluations += 1
-            self._cache = self._evaluate(x)
-            self._cache_key = key
-        return self._cache
+            hit = (self._evaluate(x), getattr(self, '_alpha2_guess', None))
+            self._cache[key] = hit
+            if len(self._cache) > EVALUATION_CACHE:
+                self._cache.popitem(last=False)
+        else:
+            self._cache.move_to_end(key)
+            if hit[0]['ok'] and hit[1] is not None:
+                self._alpha2_guess = hit[1]
+        return hit[0]
 
     @staticmethod
     def _power_terms(rp, drp, dr, geo):
