@@ -193,6 +193,59 @@ def test_navigate_reaches_goal(name, goal, law):
     assert res.time >= 0.5 * res.lower_bound_time
 
 
+def test_tlink_lookahead_reaches_the_goal_it_orbited():
+    """The bench's T-link goal 0.3 BL at 225 deg (bearing from the travel heading at the start), exact model:
+    the lookahead used to settle onto an orbit 0.32 BL from it, switching between the sharpest right turn
+    and the straight gait every cycle (docs/navigation.md).
+    """
+    from passive_swimmer_ros.navigation.navigate import navigate
+    from passive_swimmer_ros.navigation.pursuit import PurePursuit
+    from passive_swimmer_ros.navigation.swim import SwitchingSwim
+    lib = shipped_library('tlink')
+    p = SwitchingSwim(lib.swimmer(), lib, lib.nearest(0.0)).frame_pose
+    h = PurePursuit(lib).travel_heading(p) + math.radians(225)
+    goal = (p[0] + 0.3 * math.cos(h), p[1] + 0.3 * math.sin(h))
+    res = navigate(lib.swimmer(), lib, goal, max_cycles=400, law='lookahead')
+    assert res.reached, res.message
+    assert res.switches < 0.2 * res.cycles          # no longer a switch every cycle
+
+
+def test_switch_offsets_predict_where_a_switch_settles():
+    """The pose an entry's polygon starts from after a switch (switch_offsets, from the library's model)
+    against the swim of that switch: the T-link's frame turns by ~0.1 rad more in the switch from the
+    sharpest right turn to the straight gait than the straight gait's polygon (which turns by 0) says.
+    """
+    from passive_swimmer_ros.navigation.pursuit import switch_offsets
+    from passive_swimmer_ros.navigation.swim import SwitchingSwim
+    from passive_swimmer_ros.physics.reconstruction import se2_compose
+    lib = shipped_library('tlink')
+    running, j = 0, lib.nearest(0.0)
+    off = switch_offsets(lib, running)
+    assert np.all(off[running] == 0)
+    assert 0.08 < off[j][2] < 0.12
+    s = SwitchingSwim(lib.swimmer(), lib, running)
+    start = s.frame_pose.copy()
+    predicted = se2_compose(start, off[j])
+    for _ in range(30):
+        s.cycle(j)
+        predicted = se2_compose(predicted, lib.entries[j].g)
+    assert np.abs(s.frame_pose - predicted).max() < 3e-4
+
+
+def test_settled_rejects_the_tlink_s_cycles_just_after_a_switch():
+    """The T-link's passive joint relaxes by only ~0.55x per cycle after a switch: its second and third
+    cycles differ by more than the law may take for the entry's own (settled), its 20th and 21st do not.
+    """
+    from passive_swimmer_ros.navigation.pursuit import settled
+    from passive_swimmer_ros.navigation.swim import SwitchingSwim
+    lib = shipped_library('tlink')
+    s = SwitchingSwim(lib.swimmer(), lib, 0)
+    m = [s.cycle(1).measured for _ in range(21)]
+    assert not settled(m[1], m[2], lib.kappa_max)
+    assert settled(m[19], m[20], lib.kappa_max)
+    assert not settled(m[0], m[1] * np.nan, lib.kappa_max)
+
+
 def test_navigation_on_the_cycle_solver_is_the_one_on_the_node_s_integrator():
     """The offline navigator's per-cycle solver against SwimmerSim (the node's integrator) swimming the
     same navigation: the same gaits chosen, the same cycles, the same path and transients.

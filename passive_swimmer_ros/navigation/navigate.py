@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .pursuit import Lookahead, PurePursuit
+from .pursuit import Lookahead, PurePursuit, settled
 from .swim import DEFAULT_BLEND, SwitchingSwim
 
 DEFAULT_TOLERANCE = 0.05      # BL: goal reached when the body's centroid at a cycle boundary is this close
@@ -87,8 +87,7 @@ def check_goal(goal, pose=(0.0, 0.0, 0.0)):
 
 def lower_bound_time(library, pose, goal, law: PurePursuit) -> float:
     """Straight-line distance over the top speed plus the initial bearing over the fastest turn rate."""
-    d = math.hypot(goal[0] - pose[0], goal[1] - pose[1])
-    return d / library.top_speed + abs(law.bearing(pose, goal)) / library.max_turn_rate
+    return law.lower_bound(pose, goal)
 
 
 class Navigation:
@@ -124,10 +123,13 @@ class Navigation:
 
     def step(self):
         """Swim one cycle of the gait the law picks; returns the CycleRecord."""
-        i = self.law.choose(self.swim.frame_pose, self.goal) if self.swim.records else self.swim.current
+        i = self.swim.current
+        if self.swim.records:           # (the law predicts the switch from the entry running)
+            i = self.law.choose(self.swim.frame_pose, self.goal, i)
         rec = self.swim.cycle(i)
         prev = self.swim.records[-2] if len(self.swim.records) > 1 else None
-        if not rec.switched and (prev is None or not prev.switched):
+        if not rec.switched and prev is not None and not prev.switched and prev.index == i and \
+                settled(prev.measured, rec.measured, self.library.kappa_max):
             self.law.observe(i, rec.measured)
         self.boundaries.append(rec.frame1.copy())
         self.chosen.append(float(self.library.entries[i].kappa))

@@ -15,10 +15,10 @@ tangent direction.  With the goal at (x, y) in the travel frame and d its distan
   ``margin`` (25 %: a turn sharper or wider than the model predicts must not orbit the goal):
   straight on, until the goal is outside it (then the sharp turn reaches it).
 
-Feedback on the model (``adapt``): after every cycle swum with the same gait as the one before
-(no switch: the passive joints near their limit cycle), the entry's chord, tangent and curvature
-are replaced by the measured ones, so a body whose stiffness or drag differs from the library's
-model steers by what it actually does.
+Feedback on the model (``adapt``): after a cycle swum with the same gait as the one before and
+already settled (:func:`settled`: it agrees with the cycle before, the passive joints on their limit
+cycle), the entry's chord, tangent and curvature are replaced by the measured ones, so a body whose
+stiffness or drag differs from the library's model steers by what it actually does.
 
 Each entry starts along its own tangent (a turning gait's shape at phase 0 differs from the
 straight one's, so its base link points elsewhere), so the desired curvature is computed in each
@@ -31,6 +31,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
+from ..physics.reconstruction import se2_between, se2_compose, se2_inverse
 
 
 @dataclass
@@ -47,16 +49,99 @@ def entry_geometry(library) -> EntryGeometry:
     return EntryGeometry(chord, tangent, 2 * np.sin(0.5 * g[:, 2]) / np.maximum(chord, 1e-300))
 
 
-class PurePursuit:
-    """The law above for one library; :meth:`choose` gives the entry index for the next cycle."""
+SETTLED = (1e-5, 1e-4)        # BL, rad: a cycle this close to the entry's g is on its limit cycle
+SETTLE_CYCLES = 40            # at most this many cycles swum to find a switch's offset
+_OFFSETS = {}                 # id(library) -> (library, {running entry: (entries, 3) offsets})
 
-    def __init__(self, library, margin: float = 0.25, adapt: bool = True):
+
+def switch_offsets(library, running: int) -> np.ndarray:
+    """(entries, 3): per entry j the pose, in the library frame at the running entry's cycle boundary, that
+    entry j's repeated path (its polygon g_j^k) starts from once the switch to it has settled.
+
+    A switch is not on j's limit cycle: the driven joints blend into j over half its period, the passive
+    joints relax onto j's cycle over several cycles (the T-link's by ~0.55x per cycle), and the frame (the
+    body's centroid and mean heading) moves with the mean shape, which differs from gait to gait (the
+    T-link's frame turns by ~0.1 rad in the cycle from the sharpest turn to the straight gait, where the
+    straight gait's own cycle turns by 0).  So the library's model (library.swimmer(), the cycle solver)
+    swims the switch from the running entry's limit cycle at phase 0 to j until its cycle is j's within
+    SETTLED (n cycles, at most SETTLE_CYCLES), and the offset is D_n g_j^-n (D_n: the frame's displacement
+    over those n cycles): after them the frame is where j's polygon from the offset puts it.  The running
+    entry's own offset is 0.  Swum once per library and running entry (n ~ 5-20 cycles of ~1 ms per entry).
+    """
+    lib_offsets = _OFFSETS.get(id(library))
+    if lib_offsets is None or lib_offsets[0] is not library:
+        if len(_OFFSETS) >= 8:
+            _OFFSETS.pop(next(iter(_OFFSETS)))
+        lib_offsets = _OFFSETS[id(library)] = (library, {})
+    table = lib_offsets[1]
+    if running not in table:
+        from .swim import SwitchingSwim
+        model = library.swimmer()
+        out = np.zeros((len(library.entries), 3))
+        for j, e in enumerate(library.entries):
+            if j == running:
+                continue
+            swim = SwitchingSwim(model, library, running)
+            start = swim.frame_pose.copy()
+            g = np.asarray(e.g, float)
+            back = np.zeros(3)                  # g_j^-n
+            for _ in range(SETTLE_CYCLES):
+                m = swim.cycle(j).measured
+                back = se2_compose(se2_inverse(g), back)
+                if np.hypot(*(m[:2] - g[:2])) <= SETTLED[0] and abs(m[2] - g[2]) <= SETTLED[1]:
+                    break
+            out[j] = se2_compose(se2_between(start, swim.frame_pose), back)
+        table[running] = out
+    return table[running]
+
+
+SETTLE_CHANGE = 0.01          # observe a cycle only if it differs from the one before by less (see settled())
+
+
+def settled(previous, measured, kappa_max, change=SETTLE_CHANGE) -> bool:
+    """Are two consecutive cycles of one entry (``previous``, ``measured``: frame displacements x, y, theta)
+    already on its limit cycle, as far as the law's geometry sees it?  Chord and curvature agree to ``change``
+    (relative; the curvature relative to ``kappa_max``), the start tangent to ``change`` rad.
+
+    After a switch the passive joints relax onto the new cycle geometrically: the Purcell swimmer's by ~0.07x
+    per cycle, the T-link's by only ~0.55x, so the T-link's second cycle after a switch still turns ~25 %
+    less than its limit cycle (entry -5.9 rad/BL after -6.9: -0.0108 rad against -0.014), and a curvature
+    taken from it makes the lookahead's polygons miss the goal they hit the cycle before.
+    """
+    a, b = np.asarray(previous, float), np.asarray(measured, float)
+    ca, cb = float(np.hypot(a[0], a[1])), float(np.hypot(b[0], b[1]))
+    if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))) or min(ca, cb) <= 0:
+        return False
+    ka, kb = 2 * math.sin(0.5 * a[2]) / ca, 2 * math.sin(0.5 * b[2]) / cb
+    ta, tb = math.atan2(a[1], a[0]) - 0.5 * a[2], math.atan2(b[1], b[0]) - 0.5 * b[2]
+    return (abs(cb - ca) <= change * max(ca, cb) and abs(kb - ka) <= change * abs(kappa_max)
+            and abs(math.remainder(tb - ta, 2 * math.pi)) <= change)
+
+
+class PurePursuit:
+    """The law above for one library; :meth:`choose` gives the entry index for the next cycle.
+
+    ``switch``: each entry's path is predicted from the pose it starts from after the switch to it
+    (:func:`switch_offsets`, given the running entry), not from the boundary pose itself.
+    """
+
+    def __init__(self, library, margin: float = 0.25, adapt: bool = True, switch: bool = False):
         self.library = library
         self.geo = entry_geometry(library)
         self.straight = library.nearest(0.0)
         self.margin = float(margin)
         self.adapt = bool(adapt)
+        self.switch = bool(switch)
         self._limits()
+
+    def start_poses(self, pose, running=None) -> np.ndarray:
+        """(entries, 3): the pose each entry's repeated path starts from, at the boundary pose ``pose`` with
+        entry ``running`` swum in the cycle before (None: unknown, every entry from ``pose``).
+        """
+        pose = np.asarray(pose[:3], float)
+        if not self.switch or running is None:
+            return np.tile(pose, (len(self.library.entries), 1))
+        return se2_compose(pose, switch_offsets(self.library, int(running)))
 
     def _limits(self):
         k = self.geo.curvature
@@ -105,31 +190,41 @@ class PurePursuit:
             return 0.0, 'straight'
         return k_side, 'sharp'
 
-    def choose(self, pose, goal) -> int:
-        """The entry for the next cycle.
+    def choose(self, pose, goal, running=None) -> int:
+        """The entry for the next cycle (``running``: the entry swum in the cycle before, if known).
 
         The regime (pursuit, sharpest turn to one side, straight on) is decided in the straight entry's
         travel frame; in the pursuit regime, the entry whose own arc (from its own start tangent)
         passes nearest the goal.
         """
-        pose = tuple(float(v) for v in pose[:3])      # Python floats: the same arithmetic as numpy's scalars
+        return self._choose(self.start_poses(pose, running), goal)
+
+    def _choose(self, starts, goal) -> int:
+        """:meth:`choose` with each entry's path from its own start pose (a row of ``starts``)."""
+        starts = [tuple(p) for p in np.asarray(starts, float).tolist()]    # Python floats
         goal = (float(goal[0]), float(goal[1]))
-        kd, mode = self._desired(pose, goal)
+        kd, mode = self._desired(starts[self.straight], goal)
         k = self.geo.curvature
         if mode == 'straight':
             return self.straight
         if mode == 'sharp':
             return int(np.argmax(k)) if kd > 0 else int(np.argmin(k))
-        miss = [abs(ki - self.desired_curvature(pose, goal, tangent))
-                for tangent, ki in zip(self.geo.tangent.tolist(), k.tolist())]
+        miss = [abs(ki - self.desired_curvature(p, goal, tangent))
+                for p, tangent, ki in zip(starts, self.geo.tangent.tolist(), k.tolist())]
         return int(np.argmin(miss))
 
     def bearing(self, pose, goal) -> float:
         x, y = self.goal_in_travel_frame(pose, goal)
         return math.atan2(y, x)
 
+    def lower_bound(self, pose, goal) -> float:
+        """Distance over the top speed plus the bearing over the fastest turn rate (s; the bench's yardstick)."""
+        d = math.hypot(goal[0] - pose[0], goal[1] - pose[1])
+        return d / self.library.top_speed + abs(self.bearing(pose, goal)) / self.library.max_turn_rate
+
 
 HORIZON = 4000        # cycles looked ahead by the lookahead law
+PATIENCE = 2.0        # a polygon reaching the goal later than this x the lower bound is a detour (pure pursuit instead)
 
 
 class Lookahead(PurePursuit):
@@ -139,29 +234,36 @@ class Lookahead(PurePursuit):
     z_k = z_0 + e^{i theta_0} t (1 - e^{i k g_theta}) / (1 - e^{i g_theta}), t = g_x + i g_y).  The
     entry whose boundary positions first come within ``reach`` (0.8 x the goal tolerance) of the goal is
     swum for one cycle, then the choice is made again; if none gets there within HORIZON cycles (close
-    to the goal but off to one side; or the model is off), pure pursuit's choice.  It uses the same
+    to the goal but off to one side; or the model is off), pure pursuit's choice.  Given the entry
+    swum in the cycle before (``running``), every other entry's polygon starts from where the switch
+    to it settles (:func:`switch_offsets`), pure pursuit's arcs too: without it the T-link's polygons
+    after a switch start ~0.1 rad off (its gaits' mean shapes differ), the entry chosen is not the one
+    whose path the law predicted, and the choice can flip every cycle (docs/navigation.md).  It uses the same
     per-entry geometry (and the same feedback on the model, :meth:`observe`) as pure pursuit; it is
     meant for entries whose start tangents differ much (the T-link's by up to 1.1 rad), where pure
     pursuit's arcs mislead (docs/navigation.md has both measured).
     """
 
-    def __init__(self, library, reach=0.025, adapt=True):
-        super().__init__(library, adapt=adapt)
+    def __init__(self, library, reach=0.025, adapt=True, switch=True, patience=PATIENCE):
+        super().__init__(library, adapt=adapt, switch=switch)
         self.reach = float(reach)
+        self.patience = None if patience is None else float(patience)
         self.periods = np.array([e.period for e in library.entries])
 
-    def choose(self, pose, goal) -> int:
+    def choose(self, pose, goal, running=None) -> int:
+        starts = self.start_poses(pose, running)
         theta = 2 * np.arcsin(np.clip(0.5 * self.geo.curvature * self.geo.chord, -1, 1))   # g_theta per cycle
         t = self.geo.chord * np.exp(1j * (self.geo.tangent + 0.5 * theta))                    # g_x + i g_y
         k = np.arange(1, HORIZON + 1)[:, None]
         w = np.exp(1j * theta)[None, :]
         with np.errstate(invalid='ignore', divide='ignore'):
             geom = np.where(np.abs(theta) > 1e-12, (1 - w ** k) / (1 - w), k + 0j)
-        z = complex(pose[0], pose[1]) + np.exp(1j * pose[2]) * t[None, :] * geom
+        z = (starts[:, 0] + 1j * starts[:, 1])[None, :] + np.exp(1j * starts[:, 2])[None, :] * t[None, :] * geom
         d = np.abs(z - complex(goal[0], goal[1]))                                            # (HORIZON, entries)
         hit = d <= self.reach
         first = np.where(hit.any(axis=0), hit.argmax(axis=0), HORIZON)
-        time = (first + 1) * self.periods
-        if np.any(first < HORIZON):
-            return int(np.argmin(np.where(first < HORIZON, time, np.inf)))
-        return super().choose(pose, goal)
+        time = np.where(first < HORIZON, (first + 1) * self.periods, np.inf)
+        if np.isfinite(time).any() and (self.patience is None or time.min() <= self.patience * self.lower_bound(
+                starts[self.straight], goal)):
+            return int(np.argmin(time))
+        return self._choose(starts, goal)
