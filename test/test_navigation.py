@@ -246,6 +246,26 @@ def test_settled_rejects_the_tlink_s_cycles_just_after_a_switch():
     assert not settled(m[0], m[1] * np.nan, lib.kappa_max)
 
 
+def test_lookahead_falls_back_on_the_arc_through_a_goal_abeam():
+    """A T-link goal 1 BL abeam (no entry's polygon passes within the reach): the lookahead's fallback takes
+    the entry nearest the arc through the goal (2 y / d^2 = 2 rad/BL: the 1.7 rad/BL entry), also where an
+    entry's own start tangent puts the goal a little behind; pure pursuit's desired curvature is the
+    sharpest turn there, and it swims the 0.86 rad/BL entry instead (with the model x0.8, 1242 cycles to
+    the 1 BL / 90 deg goal of the bench against 512).
+    """
+    from passive_swimmer_ros.navigation.pursuit import Lookahead
+    lib = shipped_library('tlink')
+    law = Lookahead(lib)
+    pose = (0.0, 0.0, 0.0)
+    h = law.travel_heading(pose) + math.radians(88)
+    goal = (math.cos(h), math.sin(h))
+    starts = law.start_poses(pose)
+    assert law._desired(pose, goal)[1] == 'pursuit'
+    assert lib.entries[law._choose(starts, goal, through_goal=True)].kappa == pytest.approx(1.717, abs=1e-3)
+    assert lib.entries[law._choose(starts, goal)].kappa == pytest.approx(0.858, abs=1e-3)
+    assert law.choose(pose, goal) == law._choose(starts, goal, through_goal=True)
+
+
 def test_navigation_on_the_cycle_solver_is_the_one_on_the_node_s_integrator():
     """The offline navigator's per-cycle solver against SwimmerSim (the node's integrator) swimming the
     same navigation: the same gaits chosen, the same cycles, the same path and transients.

@@ -199,8 +199,13 @@ class PurePursuit:
         """
         return self._choose(self.start_poses(pose, running), goal)
 
-    def _choose(self, starts, goal) -> int:
-        """:meth:`choose` with each entry's path from its own start pose (a row of ``starts``)."""
+    def _choose(self, starts, goal, through_goal=False) -> int:
+        """:meth:`choose` with each entry's path from its own start pose (a row of ``starts``).
+
+        ``through_goal``: in the pursuit regime every entry is compared with the arc through the goal in its
+        own travel frame (:meth:`arc_curvature`), also where that frame sees the goal a little behind
+        (otherwise the sharpest turn is its desired curvature there).
+        """
         starts = [tuple(p) for p in np.asarray(starts, float).tolist()]    # Python floats
         goal = (float(goal[0]), float(goal[1]))
         kd, mode = self._desired(starts[self.straight], goal)
@@ -209,9 +214,17 @@ class PurePursuit:
             return self.straight
         if mode == 'sharp':
             return int(np.argmax(k)) if kd > 0 else int(np.argmin(k))
-        miss = [abs(ki - self.desired_curvature(p, goal, tangent))
+        desired = self.arc_curvature if through_goal else self.desired_curvature
+        miss = [abs(ki - desired(p, goal, tangent))
                 for p, tangent, ki in zip(starts, self.geo.tangent.tolist(), k.tolist())]
         return int(np.argmin(miss))
+
+    def arc_curvature(self, pose, goal, tangent=None) -> float:
+        """2 y / d^2: the curvature of the arc from ``pose`` along ``tangent`` through the goal, for a goal
+        ahead or behind that travel frame.
+        """
+        x, y = self.goal_in_travel_frame(pose, goal, tangent)
+        return 2 * y / max(x * x + y * y, 1e-300)
 
     def bearing(self, pose, goal) -> float:
         x, y = self.goal_in_travel_frame(pose, goal)
@@ -266,4 +279,4 @@ class Lookahead(PurePursuit):
         if np.isfinite(time).any() and (self.patience is None or time.min() <= self.patience * self.lower_bound(
                 starts[self.straight], goal)):
             return int(np.argmin(time))
-        return self._choose(starts, goal)
+        return self._choose(starts, goal, through_goal=True)
