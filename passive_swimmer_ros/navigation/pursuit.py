@@ -247,7 +247,9 @@ class Lookahead(PurePursuit):
     z_k = z_0 + e^{i theta_0} t (1 - e^{i k g_theta}) / (1 - e^{i g_theta}), t = g_x + i g_y).  The
     entry whose boundary positions first come within ``reach`` (0.8 x the goal tolerance) of the goal is
     swum for one cycle, then the choice is made again; if none gets there within HORIZON cycles (close
-    to the goal but off to one side; or the model is off), pure pursuit's choice.  Given the entry
+    to the goal but off to one side; or the model is off), or the first only later than ``patience`` x
+    :meth:`lower_bound` (a circle wide round to a goal behind: turning first is faster), pure pursuit's
+    choice, each entry against the arc through the goal in its own frame.  Given the entry
     swum in the cycle before (``running``), every other entry's polygon starts from where the switch
     to it settles (:func:`switch_offsets`), pure pursuit's arcs too: without it the T-link's polygons
     after a switch start ~0.1 rad off (its gaits' mean shapes differ), the entry chosen is not the one
