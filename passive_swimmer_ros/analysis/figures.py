@@ -88,9 +88,10 @@ def figure_ccf_gaits(d, path, dpi=DPI):
     axes = [fig.add_axes([0.06, 0.11, 0.36, 0.76]), fig.add_axes([0.50, 0.11, 0.36, 0.76])]
     cax = fig.add_axes([0.89, 0.11, 0.015, 0.76])
     fa = d['optima']['fully-actuated']
-    for ax, objective, label in zip(axes, ('speed', 'efficiency'), ('(a) speed-optimal', '(b) efficiency-optimal')):
+    for ax, objective, panel in zip(axes, ('speed', 'efficiency'), ('(a)', '(b)')):
         im = _ccf_background(ax, g, D, vmax)
         o = d['optima'][objective]
+        label = f'{panel} {optimum_label(o, objective)}'
         a1, a2 = np.asarray(o['_alpha1']), np.asarray(o['_alpha2'])
         if jl:
             ax.plot([-jl, jl, jl, -jl, -jl], [-jl, -jl, jl, jl, -jl], color='0.4', lw=0.8, ls='--', zorder=2)
@@ -116,7 +117,7 @@ def figure_ccf_gaits(d, path, dpi=DPI):
             txt = (f"passive: T = {o['period']:.3g} s, efficiency {o['efficiency']:.4g}, max|α| = "
                    f"{max(o['max_abs_alpha']):.3g} rad\n"
                    f"fully actuated: g_x/s = {fa['displacement_per_path_length']:.4g}")
-        ax.set_title(f'{label} gaits, {_name(d)} swimmer\n{txt}', fontsize=10)
+        ax.set_title(f'{label}, {_name(d)} swimmer\n{txt}', fontsize=10)
         if span < 0.1 * (g[-1] - g[0]):
             # the passive optimum is tiny: zoomed inset around it
             ins = ax.inset_axes([0.02, 0.68, 0.34, 0.30])
@@ -136,7 +137,7 @@ def figure_ccf_gaits(d, path, dpi=DPI):
     cb = fig.colorbar(im, cax=cax)
     cb.set_label(r'$D(-A)_x$, ' + d['frame'] + ' frame [body lengths / rad$^2$]')
     handles = [Line2D([], [], color=PASSIVE, lw=4,
-                      label='passive optimum (width ∝ |actuator power|, capped to the loop width)'),
+                      label='passive gait (width ∝ |actuator power|, capped to the loop width)'),
                Line2D([], [], color='k', lw=1.6, label='fully actuated optimum (constant power)'),
                Line2D([], [], color='0.35', lw=0.8, ls=':', label='CCF = 0'),
                Line2D([], [], color='0.4', lw=0.8, ls='--', label='joint limit')]

@@ -136,7 +136,7 @@ class GaitProblem:
         Cached for the last EVALUATION_CACHE distinct x, each with the passive response it found, which a
         cache hit makes the warm start of the next solve: a point evaluated once evaluates the same again
         (a passive chain's limit-cycle solve from another warm start can fail where this one succeeded,
-        measured on an eight-link chain driven hard; the SLSQP safeguard restarts from such points).
+        measured on an eight-link chain driven hard at the period lower bound).
         """
         x = np.asarray(x, float)
         key = x.tobytes()

@@ -10,76 +10,12 @@ from .seeds import _symmetry_broken
 ITERATION_LIMIT = 9    # scipy SLSQP status: 'Iteration limit reached'
 
 
-SAFEGUARD_RESTARTS = 12  # restarts of a run that ended on a gait whose evaluation failed (see _run_slsqp)
-SAFEGUARD_MIN_STEP = 1e-6  # a failed step shorter than this: the run's iterate is on the edge of existence
-
-
 def _run_slsqp(problem, x0, bounds, max_iterations, progress, should_stop, label, it_offset=0, ftol=1e-10):
-    """One SLSQP run from x0, safeguarded against steps onto gaits whose evaluation fails.
-
-    An evaluation fails where the passive joints have no attracting limit cycle (measured: an eight-link
-    chain driven hard at the period lower bound).  SLSQP cannot see that region: a quasi-Newton step
-    lands in it, the zero gradients returned there end the run ('Singular matrix C in LSQ subproblem',
-    'Positive directional derivative for linesearch') on a gait that does not exist.  Then the run is
-    restarted from its last accepted iterate with its steps confined to a box around that iterate half
-    as wide as the failed step (a moving trust region); a restart that ends on the box's edge on a gait
-    that exists is restarted from its end with the box twice as wide.  A failed step shorter than
-    SAFEGUARD_MIN_STEP means that the iterate lies on the edge of the region where the gait exists (the
-    objective rises towards it): no restart gets further.  The result is the last run's end if that
-    is feasible, else the best feasible end of the runs; its status is ITERATION_LIMIT (not converged)
-    unless the last run ended by itself on a feasible gait inside its box.
-    Returns (scipy OptimizeResult, SLSQP iterations).
-    """
-    lo, hi = np.array(bounds, float).T
-    res, iters, good = _slsqp_once(problem, x0, bounds, max_iterations, progress, should_stop, label,
-                                   it_offset, ftol)
-    radius, on_edge, best = None, False, None
-
-    def keep(r):
-        nonlocal best
-        if _feasible(problem, r.x):
-            f = float(problem.evaluate(r.x)['f'])
-            if best is None or f > best[1]:
-                best = (np.array(r.x), f)
-    keep(res)
-    for _ in range(SAFEGUARD_RESTARTS):
-        failed = not problem.evaluate(res.x)['ok']
-        if not failed and not on_edge:
-            break
-        if failed:
-            step = float(np.max(np.abs(res.x - good))) if good is not None else 0.0
-            if step < SAFEGUARD_MIN_STEP:
-                break
-            radius = 0.5 * (step if radius is None else min(step, radius))
-            centre = good
-        else:
-            centre, radius = res.x, 2 * radius
-        box_lo, box_hi = np.maximum(lo, centre - radius), np.minimum(hi, centre + radius)
-        res, it, g = _slsqp_once(problem, centre, list(zip(box_lo, box_hi)), max_iterations, progress,
-                                 should_stop, f'{label} (restart in a trust box)', it_offset + iters, ftol)
-        iters += it
-        good = g if g is not None else centre
-        edge = ((np.abs(res.x - box_lo) < 1e-9) & (box_lo > lo)) | ((np.abs(res.x - box_hi) < 1e-9) & (box_hi < hi))
-        on_edge = bool(np.any(edge))
-        keep(res)
-    if radius is not None or not problem.evaluate(res.x)['ok']:
-        if not _feasible(problem, res.x):
-            if best is not None:
-                res.x = best[0]
-            elif good is not None:
-                res.x = good
-        if on_edge or res.status != 0 or not _feasible(problem, res.x):
-            res.status = ITERATION_LIMIT
-    return res, iters
-
-
-def _slsqp_once(problem, x0, bounds, max_iterations, progress, should_stop, label, it_offset, ftol):
-    """Returns (OptimizeResult, iterations, the last accepted iterate whose evaluation succeeded or None)."""
     # objective and rotation constraint scaled to O(1) at the start point
     o0 = problem.evaluate(x0)
     f_scale = 1.0 / abs(o0['f']) if o0['ok'] and o0['f'] != 0 else 1.0
     rot_scale = 1.0 / max(abs(o0['g'][0]), 1e-12) if o0['ok'] else 1.0
-    history = {'it': 0, 'good': None}
+    history = {'it': 0}
 
     def fun(x):
         o = problem.evaluate(x)
@@ -87,11 +23,10 @@ def _slsqp_once(problem, x0, bounds, max_iterations, progress, should_stop, labe
             return 1e3
         return -o['f'] * f_scale
 
-    def jac(x):         # SLSQP asks for gradients at its accepted iterates only
+    def jac(x):
         o = problem.evaluate(x)
         if not o['ok']:
             return np.zeros_like(x)
-        history['good'] = np.array(x, float)
         return -o['df'] * f_scale
 
     def cons(x):
@@ -125,7 +60,7 @@ def _slsqp_once(problem, x0, bounds, max_iterations, progress, should_stop, labe
     from scipy.optimize import minimize   # here, not at import: a cached optimum needs no scipy.optimize
     res = minimize(fun, x0, jac=jac, method='SLSQP', bounds=bounds, constraints=constraints,
                    callback=callback, options={'maxiter': int(max_iterations), 'ftol': ftol})
-    return res, history['it'], history['good']
+    return res, history['it']
 
 
 def _feasible(problem, x, tol=1e-6):
