@@ -221,7 +221,7 @@ def main() -> int:
                   f'{r["mb_per_s"]:>6.2f} {r["gaps"]:>5} {gap_len:>9}', flush=True)
             if rate and rate <= 20000 and (r['lost'] or r['duplicates']):
                 ok = False
-            if rate >= 20000 and r['publish_rate'] >= 0.98 * 20000 and not (r['lost'] or r['duplicates']):
+            if (not rate or rate >= 20000) and r['publish_rate'] >= 0.98 * 20000 and not (r['lost'] or r['duplicates']):
                 offered = True
     finally:
         shutil.rmtree(workdir, ignore_errors=True)
