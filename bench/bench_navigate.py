@@ -2,7 +2,7 @@
 distance against the fully actuated swimmer, robustness to model error, and the real-time factor.
 
     ./run env python bench/bench_navigate.py [--swimmers purcell,tlink] [--distances 0.3,1] [--bearings 8]
-                                             [--errors 1,1:1.2,1.2:0.8,0.8] [--law pursuit|lookahead]
+                                             [--errors 1,1:1.2,1.2:0.8,0.8] [--law auto|pursuit|lookahead]
                                              [--max-cycles 1500] [--json FILE] [--speed-only | --no-speed]
                                              [--repeat 3]
 
@@ -60,7 +60,7 @@ def speed_figure(name, model, lib, targets, args):
     """Real-time factor and wall time per cycle of the swim alone and with the bag (see the module docstring)."""
     import shutil
     import tempfile
-    from passive_swimmer_ros.navigation.navigate import navigate, navigate_to_bag
+    from passive_swimmer_ros.navigation.navigate import navigate, navigate_to_bag, resolve_law
     tmp = tempfile.mkdtemp(prefix='bench_navigate_')
     count = [0]
 
@@ -76,7 +76,8 @@ def speed_figure(name, model, lib, targets, args):
                                                        law=args.law) for g in goals], args.repeat)
             swum = sum(r.time for r in res)
             cycles = sum(r.cycles for r in res)
-            print(f'  [speed, {name}, {args.law}, {label}] {swum:.1f} s swum in {cycles} cycles: swim alone '
+            law = resolve_law(args.law, lib)
+            print(f'  [speed, {name}, {law}, {label}] {swum:.1f} s swum in {cycles} cycles: swim alone '
                   f'{alone:.3f} s wall = {swum / alone:.0f}x real time ({alone / cycles * 1e3:.2f} ms per cycle); '
                   f'with the bag {bagged:.3f} s = {swum / bagged:.0f}x ({bagged / cycles * 1e3:.2f} ms per cycle); '
                   f'best of {args.repeat}, load {os.getloadavg()[0]:.1f}', flush=True)
@@ -91,14 +92,15 @@ def main(argv=None) -> int:
     ap.add_argument('--bearings', type=int, default=8)
     ap.add_argument('--errors', default='1,1:1.2,1.2:0.8,0.8', help='stiffness,drag-ratio scales, colon-separated')
     ap.add_argument('--max-cycles', type=int, default=1500)
-    ap.add_argument('--law', default='pursuit', choices=('pursuit', 'lookahead'))
+    ap.add_argument('--law', default='auto', choices=('auto', 'pursuit', 'lookahead'),
+                    help='feedback law (default auto: the body\'s, lookahead for the T-link, else pursuit)')
     ap.add_argument('--json', help='write every row to this JSON file')
     ap.add_argument('--speed-only', action='store_true', help='only the real-time factor figure')
     ap.add_argument('--no-speed', action='store_true', help='without the real-time factor figure')
     ap.add_argument('--repeat', type=int, default=3, help='runs of the speed figure (the best counts)')
     args = ap.parse_args(argv)
     from passive_swimmer_ros.navigation.library import shipped_library
-    from passive_swimmer_ros.navigation.navigate import navigate
+    from passive_swimmer_ros.navigation.navigate import navigate, resolve_law
     from passive_swimmer_ros.navigation.pursuit import PurePursuit
     from passive_swimmer_ros.navigation.swim import SwitchingSwim
     rows = []
@@ -108,6 +110,7 @@ def main(argv=None) -> int:
             print(f'bench_navigate: no shipped library for {name}', file=sys.stderr)
             return 2
         model = lib.swimmer()
+        law = resolve_law(args.law, lib)
         fa = min((f for f in lib.fully_actuated if f.get('eta')), key=lambda f: abs(f['kappa']))
         fa_epd = math.sqrt(lib.power_budget) / fa['eta']
         ref = SwitchingSwim(model, lib, lib.nearest(0.0))     # the body's centroid and heading at the start
@@ -120,11 +123,11 @@ def main(argv=None) -> int:
             ks, kd = (float(v) for v in err.split(','))
             sim = model.scaled_stiffness(ks)
             sim = dataclasses.replace(sim, drag_ratio=sim.drag_ratio * kd)
-            label = f'{args.law}, stiffness x{ks:g}, drag ratio x{kd:g}'
+            label = f'{law}, stiffness x{ks:g}, drag ratio x{kd:g}'
             res_rows = []
             wall0 = time.perf_counter()
             for d, b, g in targets:
-                r = navigate(sim, lib, g, max_cycles=args.max_cycles, law=args.law)
+                r = navigate(sim, lib, g, max_cycles=args.max_cycles, law=law)
                 row = {'swimmer': name, 'model': label, 'distance': d, 'bearing_deg': b, 'goal': list(g),
                        **r.to_dict(), 'fully_actuated_energy_per_distance': fa_epd}
                 res_rows.append(row)

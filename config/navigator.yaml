@@ -9,8 +9,8 @@
     swimmer: purcell
     # A gait library JSON (passive-swimmer library --out FILE) that replaces the shipped one; empty: the shipped library of swimmer. Allowed: a string.
     library_file: ''
-    # Feedback law: pursuit (pure pursuit on curvature) or lookahead (the library gait whose repeated path reaches the goal first). Allowed: one of pursuit, lookahead.
-    law: pursuit
+    # Feedback law: pursuit (pure pursuit on curvature), lookahead (the library gait whose repeated path reaches the goal first) or auto (the one measured for the body: lookahead for the T-link, else pursuit). Allowed: one of auto, pursuit, lookahead.
+    law: auto
     # Default goal tolerance: reached when the body centroid is this close at a decision (BL). Allowed: a number > 0 and < 10.
     tolerance: 0.05
     # Default heading tolerance of a goal with use_heading (rad). Allowed: a number > 0 and <= 3.14159.

@@ -321,8 +321,9 @@ NAVIGATOR_PARAMS = (
               'swimmer: its gaits are tagged swimmer:NAME).', 'string', choices=_shipped_libraries()),
     ParamSpec('library_file', '', 'A gait library JSON (passive-swimmer library --out FILE) that replaces the '
               'shipped one; empty: the shipped library of swimmer.', 'string'),
-    ParamSpec('law', 'pursuit', 'Feedback law: pursuit (pure pursuit on curvature) or lookahead (the library '
-              'gait whose repeated path reaches the goal first).', 'string', choices=('pursuit', 'lookahead')),
+    ParamSpec('law', 'auto', 'Feedback law: pursuit (pure pursuit on curvature), lookahead (the library gait whose '
+              'repeated path reaches the goal first) or auto (the one measured for the body: lookahead for the '
+              'T-link, else pursuit).', 'string', choices=('auto', 'pursuit', 'lookahead')),
     ParamSpec('tolerance', 0.05, 'Default goal tolerance: reached when the body centroid is this close at a '
               'decision (BL).', 'double', lo=0.0, hi=10.0, lo_open=True, hi_open=True),
     ParamSpec('heading_tolerance', 0.3, 'Default heading tolerance of a goal with use_heading (rad).', 'double',

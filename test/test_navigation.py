@@ -323,3 +323,54 @@ def test_cli_library_bad_input(tmp_path, argv, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and 'error' in err[0]
     assert not (tmp_path / 'lib.json').exists()
+
+
+def _first_hits_by_complex_powers(starts, geo, goal, reach):
+    """The lookahead's polygons vertex by vertex, z_k = z_0 + e^{i theta_0} t (1 - w^k) / (1 - w)."""
+    from passive_swimmer_ros.navigation.pursuit import HORIZON
+    theta = 2 * np.arcsin(np.clip(0.5 * geo.curvature * geo.chord, -1, 1))
+    t = geo.chord * np.exp(1j * (geo.tangent + 0.5 * theta))
+    k = np.arange(1, HORIZON + 1)[:, None]
+    w = np.exp(1j * theta)[None, :]
+    with np.errstate(invalid='ignore', divide='ignore'):
+        geom = np.where(np.abs(theta) > 1e-12, (1 - w ** k) / (1 - w), k + 0j)
+    z = (starts[:, 0] + 1j * starts[:, 1])[None, :] + np.exp(1j * starts[:, 2])[None, :] * t[None, :] * geom
+    d = np.abs(z - complex(goal[0], goal[1]))
+    hit = d <= reach
+    return np.where(hit.any(axis=0), hit.argmax(axis=0), HORIZON), d
+
+
+@pytest.mark.parametrize('name', ['purcell', 'tlink'])
+def test_lookahead_first_hits_equal_the_polygons_vertex_by_vertex(name):
+    from passive_swimmer_ros.navigation.pursuit import HORIZON, EntryGeometry, entry_geometry, first_hits
+    geo = entry_geometry(shipped_library(name))
+    E = len(geo.chord)
+    # and a straight entry, one turning just above the straight threshold, one a full circle in 7 cycles
+    geo = EntryGeometry(np.r_[geo.chord, 0.01, 0.01, 0.01], np.r_[geo.tangent, 0.2, -0.1, 0.0],
+                        np.r_[geo.curvature, 0.0, 2e-7, 2 * math.sin(math.pi / 7) / 0.01])
+    rng = np.random.default_rng(7)
+    hits = 0
+    for _ in range(120):
+        starts = np.c_[rng.uniform(-1, 1, (E + 3, 2)), rng.uniform(-math.pi, math.pi, E + 3)]
+        goal = rng.uniform(-1.5, 1.5, 2)
+        reach = float(rng.choice([0.001, 0.01, 0.04, 0.2]))
+        got = first_hits(starts, geo, goal, reach)
+        want, d = _first_hits_by_complex_powers(starts, geo, goal, reach)
+        for j in np.flatnonzero(got != want):     # only a vertex within round-off of the reach may differ
+            k = min(got[j], want[j])
+            assert abs(d[k, j] - reach) < 1e-9, (j, got[j], want[j])
+        hits += int(np.sum(want < HORIZON))
+    assert hits >= 20             # the comparison covered polygons that reach the goal
+
+
+def test_auto_law_is_the_one_measured_for_the_body():
+    from passive_swimmer_ros.navigation.navigate import Navigation, make_law, resolve_law
+    from passive_swimmer_ros.navigation.pursuit import Lookahead
+    tlink, purcell = shipped_library('tlink'), shipped_library('purcell')
+    assert resolve_law('auto', tlink) == 'lookahead' and resolve_law('auto', purcell) == 'pursuit'
+    assert resolve_law('pursuit', tlink) == 'pursuit'
+    assert isinstance(make_law('auto', tlink, 0.05), Lookahead)
+    assert not isinstance(make_law('auto', purcell, 0.05), Lookahead)
+    assert Navigation(tlink.swimmer(), tlink, (0.3, 0.0)).law_name == "lookahead"
+    with pytest.raises(ValueError, match='law must be one of auto, pursuit, lookahead'):
+        resolve_law('carrot', tlink)

@@ -143,9 +143,10 @@ def register(subparsers):
     q.add_argument('--library', metavar='FILE', help='gait library (default: the one shipped for the preset)')
     q.add_argument('--tolerance', type=float, default=0.05, help='goal reached within this distance (BL, '
                    'default 0.05)')
-    q.add_argument('--law', choices=('pursuit', 'lookahead'), default='pursuit',
-                   help='feedback law: pure pursuit on curvature (default) or the library gait reaching the goal '
-                        'first (docs/navigation.md)')
+    q.add_argument('--law', choices=('auto', 'pursuit', 'lookahead'), default='auto',
+                   help='feedback law: pure pursuit on curvature or the library gait reaching the goal first; '
+                        'auto (default): the one measured for the body, lookahead for the T-link, else pursuit '
+                        '(docs/navigation.md)')
     q.add_argument('--blend', type=float, default=0.5, help='blend after a gait switch, in periods (default 0.5)')
     q.add_argument('--max-cycles', type=int, default=3000, help='give up after this many cycles (default 3000)')
     q.add_argument('--sim-stiffness-scale', type=float, default=1.0,

@@ -23,6 +23,26 @@ from .swim import DEFAULT_BLEND, SwitchingSwim
 DEFAULT_TOLERANCE = 0.05      # BL: goal reached when the body's centroid at a cycle boundary is this close
 DEFAULT_MAX_CYCLES = 3000
 LAWS = ('pursuit', 'lookahead')
+AUTO_LAW = 'auto'             # the law the library's body is measured to need (DEFAULT_LAWS)
+DEFAULT_LAWS = {'tlink': 'lookahead'}
+"""Body kind -> feedback law for ``law='auto'`` (others: pursuit).  Pure pursuit orbits most T-link goals, whose
+entries start along tangents up to 1.1 rad apart; the lookahead reaches them (docs/navigation.md)."""
+
+
+def resolve_law(law: str, library) -> str:
+    """``law`` itself, or for 'auto' the default of the body the library was built for (DEFAULT_LAWS)."""
+    if law == AUTO_LAW:
+        return DEFAULT_LAWS.get(library.swimmer_definition.get('kind'), 'pursuit')
+    if law not in LAWS:
+        raise ValueError(f"law must be one of {', '.join((AUTO_LAW,) + LAWS)} (got {law!r})")
+    return law
+
+
+def make_law(law: str, library, tolerance: float) -> PurePursuit:
+    """The feedback law ``law`` ('auto', 'pursuit' or 'lookahead') for goals of ``tolerance`` BL."""
+    if resolve_law(law, library) == 'lookahead':
+        return Lookahead(library, reach=0.8 * tolerance)
+    return PurePursuit(library)
 
 
 @dataclass
@@ -94,15 +114,14 @@ class Navigation:
     """One swim to a goal, cycle by cycle (the offline command and the ROS node share it)."""
 
     def __init__(self, swimmer, library, goal, *, pose=(0.0, 0.0, 0.0), tolerance=DEFAULT_TOLERANCE,
-                 blend=DEFAULT_BLEND, start='limit-cycle', max_cycles=DEFAULT_MAX_CYCLES, law='pursuit',
+                 blend=DEFAULT_BLEND, start='limit-cycle', max_cycles=DEFAULT_MAX_CYCLES, law=AUTO_LAW,
                  solver='cycle'):
         self.goal = check_goal(goal)
-        if law not in LAWS:
-            raise ValueError(f"law must be one of {', '.join(LAWS)} (got {law!r})")
+        self.law_name = resolve_law(law, library)
         if not 0 < tolerance < 10:
             raise ValueError(f'tolerance must be in (0, 10) BL (got {tolerance})')
         self.library = library
-        self.law = Lookahead(library, reach=0.8 * tolerance) if law == 'lookahead' else PurePursuit(library)
+        self.law = make_law(self.law_name, library, tolerance)
         self.tolerance = float(tolerance)
         self.max_cycles = int(max_cycles)
         pose = np.asarray(pose, float)
@@ -155,7 +174,7 @@ class Navigation:
 
 
 def navigate(swimmer, library, goal, *, pose=(0.0, 0.0, 0.0), tolerance=DEFAULT_TOLERANCE, blend=DEFAULT_BLEND,
-             start='limit-cycle', max_cycles=DEFAULT_MAX_CYCLES, law='pursuit', on_cycle=None,
+             start='limit-cycle', max_cycles=DEFAULT_MAX_CYCLES, law=AUTO_LAW, on_cycle=None,
              should_stop=lambda: False, solver='cycle'):
     """Swim to ``goal`` (x, y in BL, world frame); ``on_cycle(nav, record)`` after every cycle.
 
@@ -179,7 +198,7 @@ def _output_rows(swimmer, world_frame, body_frame):
 
 
 def navigate_to_bag(swimmer, library, goal, bag_dir, *, rate=100.0, marker_rate=10.0, tolerance=DEFAULT_TOLERANCE,
-                    blend=DEFAULT_BLEND, start='limit-cycle', max_cycles=DEFAULT_MAX_CYCLES, law='pursuit',
+                    blend=DEFAULT_BLEND, start='limit-cycle', max_cycles=DEFAULT_MAX_CYCLES, law=AUTO_LAW,
                     world_frame='world', body_frame='middle_link'):
     """navigate() with the simulator's topics written to the bag ``bag_dir`` (see the module docstring).
 

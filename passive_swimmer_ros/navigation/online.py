@@ -41,8 +41,8 @@ import numpy as np
 from ..physics import fourier
 from ..physics.frames import make_frame
 from ..physics.reconstruction import se2_between, se2_compose
-from .navigate import DEFAULT_MAX_CYCLES, DEFAULT_TOLERANCE, LAWS, check_goal
-from .pursuit import Lookahead, PurePursuit
+from .navigate import AUTO_LAW, DEFAULT_MAX_CYCLES, DEFAULT_TOLERANCE, check_goal, make_law, resolve_law
+from .pursuit import PurePursuit
 
 DEFAULT_HEADING_TOLERANCE = 0.3     # rad
 MAX_TOLERANCE = 10.0                # BL
@@ -167,7 +167,7 @@ class OnlineNavigation:
 
     library: object
     goal: GoalSpec
-    law_name: str = 'pursuit'
+    law_name: str = AUTO_LAW                # resolved in __post_init__ ('auto': the body's default law)
     law: PurePursuit = field(init=False)
     current: int | None = None
     window_stamp: int | None = None         # ns: start of the running decision window
@@ -190,10 +190,8 @@ class OnlineNavigation:
     confirmed: bool = False                 # the simulator reports its gait (then only confirmed windows are measured)
 
     def __post_init__(self):
-        if self.law_name not in LAWS:
-            raise ValueError(f"law must be one of {', '.join(LAWS)} (got {self.law_name!r})")
-        reach = 0.8 * self.goal.tolerance
-        self.law = Lookahead(self.library, reach=reach) if self.law_name == 'lookahead' else PurePursuit(self.library)
+        self.law_name = resolve_law(self.law_name, self.library)
+        self.law = make_law(self.law_name, self.library, self.goal.tolerance)
 
     # ------------------------------------------------------------------ geometry
     @property

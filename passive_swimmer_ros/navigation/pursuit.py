@@ -238,6 +238,60 @@ class PurePursuit:
 
 HORIZON = 4000        # cycles looked ahead by the lookahead law
 PATIENCE = 2.0        # a polygon reaching the goal later than this x the lower bound is a detour (pure pursuit instead)
+STRAIGHT = 1e-9       # rad per cycle: an entry turning less is a straight line to the lookahead
+
+
+def first_hits(starts, geo: EntryGeometry, goal, reach: float) -> np.ndarray:
+    """Per entry, the first k - 1 (k = 1 .. HORIZON) at which its polygon from ``starts`` (entries, 3)
+    comes within ``reach`` of ``goal``; HORIZON where it does not.
+
+    Entry j turning by theta_j per cycle moves the frame along z_k = c + u w^k (w = e^{i theta}: a
+    regular polygon on the circle of centre c and radius |u|), so with the goal at distance d_c from
+    c, |z_k - goal|^2 = (|u| - d_c)^2 + 4 |u| d_c sin^2(phi_k / 2), phi_k = phi_1 + (k - 1) theta the
+    angle at c between the vertex and the goal (stable for wide circles).  The vertex is within reach
+    where |phi_k| <= beta (mod 2 pi), so the first hit is where phi_k first crosses into that window,
+    closed form, when a step theta cannot jump over it (|theta| <= 2 beta); otherwise every vertex is
+    tested.  An entry turning less than STRAIGHT per cycle is the straight line z_k = z_0 + k e^{i theta_0} t
+    (a quadratic in k).  Measured on the T-link's 17 entries x 4000 cycles: 0.1 ms against 18 ms for the
+    complex powers w^k vertex by vertex (test/test_navigation.py checks them equal).
+    """
+    theta = 2 * np.arcsin(np.clip(0.5 * geo.curvature * geo.chord, -1, 1))     # g_theta per cycle
+    t = geo.chord * np.exp(1j * (geo.tangent + 0.5 * theta))                      # g_x + i g_y
+    z0 = starts[:, 0] + 1j * starts[:, 1]
+    e0t = np.exp(1j * starts[:, 2]) * t
+    G = complex(goal[0], goal[1])
+    r2 = reach * reach
+    first = np.full(len(theta), float(HORIZON + 1))                             # k; HORIZON + 1: none
+    turning = np.abs(theta) > STRAIGHT
+    with np.errstate(invalid='ignore', divide='ignore'):
+        # straight entries: |a + k v|^2 <= r^2 between the roots of a quadratic in k
+        a, v = z0 - G, e0t
+        vv, b = np.abs(v) ** 2, (a * np.conj(v)).real
+        disc = b * b - vv * (np.abs(a) ** 2 - r2)
+        lo_k = np.maximum(1.0, np.ceil((-b - np.sqrt(disc)) / vv))
+        ok = ~turning & (disc >= 0) & (lo_k <= (-b + np.sqrt(disc)) / vv)
+        first[ok] = lo_k[ok]
+        # turning entries: the window |phi| <= beta on the circle
+        w = np.exp(1j * np.where(turning, theta, 1.0))
+        u = -e0t / (1 - w)                                                     # z_k = c + u w^k
+        D = G - (z0 - u)
+        rho, dc = np.abs(u), np.abs(D)
+        s2 = (r2 - (rho - dc) ** 2) / (4 * rho * dc)
+        beta = 2 * np.arcsin(np.sqrt(np.clip(s2, 0.0, 1.0)))
+        sign = np.sign(theta)
+        p = np.mod(sign * (np.angle(u) - np.angle(D) + theta) + np.pi, 2 * np.pi) - np.pi   # phi_1, turning > 0
+        step = np.abs(theta)
+        k = np.where(np.abs(p) <= beta, 1.0, 1.0 + np.ceil(np.mod(-beta - p, 2 * np.pi) / step))
+        closed = turning & (s2 >= 0) & (step <= 2 * beta)
+        first[closed] = np.where(s2[closed] >= 1, 1.0, k[closed])
+        skip = turning & (s2 >= 0) & ~closed                                   # narrow windows: vertex by vertex
+        if skip.any():
+            kk = np.arange(1, HORIZON + 1, dtype=float)[:, None]
+            phi = (np.angle(u[skip]) - np.angle(D[skip]))[None, :] + kk * theta[skip][None, :]
+            hit = (rho[skip] - dc[skip]) ** 2 + 4 * rho[skip] * dc[skip] * np.sin(0.5 * phi) ** 2 <= r2
+            first[skip] = np.where(hit.any(axis=0), hit.argmax(axis=0) + 1.0, HORIZON + 1.0)
+    first = np.where(first <= HORIZON, first, HORIZON + 1.0)
+    return (first - 1).astype(int)
 
 
 class Lookahead(PurePursuit):
@@ -267,16 +321,7 @@ class Lookahead(PurePursuit):
 
     def choose(self, pose, goal, running=None) -> int:
         starts = self.start_poses(pose, running)
-        theta = 2 * np.arcsin(np.clip(0.5 * self.geo.curvature * self.geo.chord, -1, 1))   # g_theta per cycle
-        t = self.geo.chord * np.exp(1j * (self.geo.tangent + 0.5 * theta))                    # g_x + i g_y
-        k = np.arange(1, HORIZON + 1)[:, None]
-        w = np.exp(1j * theta)[None, :]
-        with np.errstate(invalid='ignore', divide='ignore'):
-            geom = np.where(np.abs(theta) > 1e-12, (1 - w ** k) / (1 - w), k + 0j)
-        z = (starts[:, 0] + 1j * starts[:, 1])[None, :] + np.exp(1j * starts[:, 2])[None, :] * t[None, :] * geom
-        d = np.abs(z - complex(goal[0], goal[1]))                                            # (HORIZON, entries)
-        hit = d <= self.reach
-        first = np.where(hit.any(axis=0), hit.argmax(axis=0), HORIZON)
+        first = first_hits(starts, self.geo, goal, self.reach)
         time = np.where(first < HORIZON, (first + 1) * self.periods, np.inf)
         if np.isfinite(time).any() and (self.patience is None or time.min() <= self.patience * self.lower_bound(
                 starts[self.straight], goal)):

@@ -20,8 +20,6 @@ NAV_TOPICS = ['/joint_states', '/pose', '/odom', '/markers', '/gait', '/goal_pos
               '/navigator/path', '/navigator/plan', '/navigator/markers', '/navigator/status',
               '/swimmer_simulator/status', '/rosout']
 ENDED = ('reached', 'failed', 'cancelled')
-LAWS = {'tlink': 'lookahead'}
-"""The law per swimmer (docs/navigation.md: pure pursuit orbits most T-link goals, the lookahead reaches them)."""
 
 
 def start_children(b) -> None:
@@ -36,9 +34,8 @@ def start_children(b) -> None:
         _model_args(a.swimmer, a.stiffness) + ['-p', f'real_time_factor:={float(a.real_time_factor)!r}',
                                                '-p', 'publish_clock:=true', '-p', f'rate:={float(a.rate)!r}',
                                                '-p', f'frame:={a.frame}'], b.env, b.logs)
-    law = LAWS.get(a.swimmer, 'pursuit')
-    b.children['navigator'] = Child('navigator', 'passive_swimmer_ros.nodes.navigator',
-                                    ['-p', f'swimmer:={a.swimmer}', '-p', f'law:={law}'], b.env, b.logs)
+    b.children['navigator'] = Child('navigator', 'passive_swimmer_ros.nodes.navigator',   # law: auto, the body's
+                                    ['-p', f'swimmer:={a.swimmer}'], b.env, b.logs)
     pids = ', '.join(f'{n} (pid {c.proc.pid})' for n, c in b.children.items())
     b.say(f'started {pids} (ROS_DOMAIN_ID={b.domain}, loopback only); logs in {b.logs}')
 

@@ -52,6 +52,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from passive_swimmer_ros.navigation import online
 from passive_swimmer_ros.navigation.library import GaitLibrary, shipped_library
+from passive_swimmer_ros.navigation.navigate import resolve_law
 from passive_swimmer_ros.nodes.diagnostics import ERROR, OK, WARN, status_message, status_values
 from passive_swimmer_ros.nodes.optimize_interface import joint_trajectory
 from passive_swimmer_ros.nodes.qos import INPUT_QOS, LATCHED_QOS, SERVICE_QOS, STREAM_QOS
@@ -191,7 +192,8 @@ class NavigatorNode(RunnableNode):
         self.get_logger().info(
             f"ready: {'action ~/swim_to, ' if SwimTo is not None else ''}/goal_pose; library of {self.swimmer.name} "
             f"({len(lib.entries)} gaits, kappa in [-{lib.kappa_max:.3g}, {lib.kappa_max:.3g}] rad/BL), law "
-            f"{self.params.values['law']}; following {self.sub_pose.topic_name} and {self.sub_js.topic_name}, "
+            f"{resolve_law(self.params.values['law'], lib)}; following {self.sub_pose.topic_name} and "
+            f"{self.sub_js.topic_name}, "
             f"gaits on {self.pub_gait.topic_name}")
         self._publish_status()
 
@@ -586,7 +588,7 @@ class NavigatorNode(RunnableNode):
             self._seq += 1
             g = goal or self.goal
             vals = {'sequence': self._seq, 'state': self.state, 'swimmer': self.swimmer.name,
-                    'law': self.params.values['law']}
+                    'law': resolve_law(self.params.values['law'], self.library)}
             if g is not None:
                 nav = g.nav
                 vals.update({'goal': [g.spec.x, g.spec.y], 'goal_number': g.number, 'source': g.source,
