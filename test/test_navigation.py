@@ -374,3 +374,16 @@ def test_auto_law_is_the_one_measured_for_the_body():
     assert Navigation(tlink.swimmer(), tlink, (0.3, 0.0)).law_name == "lookahead"
     with pytest.raises(ValueError, match='law must be one of auto, pursuit, lookahead'):
         resolve_law('carrot', tlink)
+
+
+@pytest.mark.parametrize('name', ['purcell', 'tlink'])
+def test_shipped_switch_offsets_are_the_ones_swum(name):
+    from passive_swimmer_ros.navigation.pursuit import swum_offsets, switch_offsets
+    lib = shipped_library(name)
+    assert lib.switch_offsets is not None and lib.switch_offsets.shape == (len(lib.entries), len(lib.entries), 3)
+    for running in (0, len(lib.entries) // 2 + 1):
+        assert np.allclose(switch_offsets(lib, running), swum_offsets(lib, running), rtol=0, atol=1e-9)
+    bad = lib.to_dict()
+    bad['switch_offsets'] = bad['switch_offsets'][:-1]
+    with pytest.raises(ValueError, match='switch_offsets must be'):
+        GaitLibrary.from_dict(bad)

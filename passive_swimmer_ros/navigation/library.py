@@ -114,6 +114,7 @@ class GaitLibrary:
     fully_actuated: list = field(default_factory=list)   # [{kappa, eta, speed_at_budget, ...}]
     sharper: list = field(default_factory=list)          # [{kappa, speed, turn_rate}] beyond kappa_max
     build: dict = field(default_factory=dict)
+    switch_offsets: np.ndarray | None = None   # (entries, entries, 3): navigation/pursuit.py:switch_offsets
 
     # ------------------------------------------------------------------ access
     @property
@@ -161,7 +162,8 @@ class GaitLibrary:
                 'power_budget': self.power_budget, 'kappa_max': self.kappa_max,
                 'top_speed': self.top_speed, 'max_turn_rate': self.max_turn_rate,
                 'entries': [e.to_dict() for e in self.entries], 'fully_actuated': self.fully_actuated,
-                'sharper': self.sharper, 'build': self.build}
+                'sharper': self.sharper, 'build': self.build,
+                **({} if self.switch_offsets is None else {'switch_offsets': np.asarray(self.switch_offsets).tolist()})}
 
     def save(self, path) -> Path:
         path = Path(path)
@@ -177,9 +179,15 @@ class GaitLibrary:
         entries = sorted((LibraryEntry.from_dict(e) for e in d['entries']), key=lambda e: e.kappa)
         if len(entries) < 3:
             raise ValueError('a gait library needs at least 3 entries')
+        offsets = d.get('switch_offsets')
+        if offsets is not None:
+            offsets = np.asarray(offsets, float)
+            if offsets.shape != (len(entries), len(entries), 3) or not np.all(np.isfinite(offsets)):
+                raise ValueError(f'gait library: switch_offsets must be {len(entries)} x {len(entries)} x 3 finite '
+                                 f'numbers (got shape {offsets.shape})')
         return cls(d['swimmer'], d['frame'], int(d['fourier_order']), float(d['joint_limit']),
                    float(d['power_budget']), float(d['kappa_max']), entries, list(d.get('fully_actuated', [])),
-                   list(d.get('sharper', [])), dict(d.get('build', {})))
+                   list(d.get('sharper', [])), dict(d.get('build', {})), offsets)
 
     @classmethod
     def load(cls, path) -> 'GaitLibrary':
@@ -327,8 +335,12 @@ def build_library(swimmer, points=DEFAULT_POINTS, fourier_order=4, joint_limit=2
              'straight_speed': ev0.speed, 'straight_period': float(straight.period), **extra,
              'method': ('SLSQP with exact gradients, curvature equality g_theta = kappa |g_xy| and average power <= '
                         'budget; continuation from the straight speed optimum; kappa < 0 by mirror symmetry')}
-    return GaitLibrary(swimmer.describe(), frame, int(fourier_order), float(joint_limit), budget, kappa_max, full,
-                       fa_full, sharp, build)
+    library = GaitLibrary(swimmer.describe(), frame, int(fourier_order), float(joint_limit), budget, kappa_max, full,
+                          fa_full, sharp, build)
+    from .pursuit import offset_table         # the lookahead's switch offsets, swum once here
+    library.switch_offsets = offset_table(library)
+    build['seconds'] = time.perf_counter() - t0
+    return library
 
 
 def plot_library(library: GaitLibrary, path):

@@ -66,8 +66,13 @@ def switch_offsets(library, running: int) -> np.ndarray:
     swims the switch from the running entry's limit cycle at phase 0 to j until its cycle is j's within
     SETTLED (n cycles, at most SETTLE_CYCLES), and the offset is D_n g_j^-n (D_n: the frame's displacement
     over those n cycles): after them the frame is where j's polygon from the offset puts it.  The running
-    entry's own offset is 0.  Swum once per library and running entry (n ~ 5-20 cycles of ~1 ms per entry).
+    entry's own offset is 0.  Stored in the library (``library.switch_offsets``, the shipped ones and
+    every ``passive-swimmer library`` build); otherwise swum once per library and running entry (n ~ 5-20
+    cycles of ~1 ms per entry: ~0.2 s for the T-link's 17).
     """
+    stored = getattr(library, 'switch_offsets', None)
+    if stored is not None:
+        return np.asarray(stored[int(running)], float)
     lib_offsets = _OFFSETS.get(id(library))
     if lib_offsets is None or lib_offsets[0] is not library:
         if len(_OFFSETS) >= 8:
@@ -75,24 +80,34 @@ def switch_offsets(library, running: int) -> np.ndarray:
         lib_offsets = _OFFSETS[id(library)] = (library, {})
     table = lib_offsets[1]
     if running not in table:
-        from .swim import SwitchingSwim
-        model = library.swimmer()
-        out = np.zeros((len(library.entries), 3))
-        for j, e in enumerate(library.entries):
-            if j == running:
-                continue
-            swim = SwitchingSwim(model, library, running)
-            start = swim.frame_pose.copy()
-            g = np.asarray(e.g, float)
-            back = np.zeros(3)                  # g_j^-n
-            for _ in range(SETTLE_CYCLES):
-                m = swim.cycle(j).measured
-                back = se2_compose(se2_inverse(g), back)
-                if np.hypot(*(m[:2] - g[:2])) <= SETTLED[0] and abs(m[2] - g[2]) <= SETTLED[1]:
-                    break
-            out[j] = se2_compose(se2_between(start, swim.frame_pose), back)
-        table[running] = out
+        table[running] = swum_offsets(library, running)
     return table[running]
+
+
+def swum_offsets(library, running: int) -> np.ndarray:
+    """(entries, 3): :func:`switch_offsets` from ``running``, swum on the library's model."""
+    from .swim import SwitchingSwim
+    model = library.swimmer()
+    out = np.zeros((len(library.entries), 3))
+    for j, e in enumerate(library.entries):
+        if j == running:
+            continue
+        swim = SwitchingSwim(model, library, running)
+        start = swim.frame_pose.copy()
+        g = np.asarray(e.g, float)
+        back = np.zeros(3)                  # g_j^-n
+        for _ in range(SETTLE_CYCLES):
+            m = swim.cycle(j).measured
+            back = se2_compose(se2_inverse(g), back)
+            if np.hypot(*(m[:2] - g[:2])) <= SETTLED[0] and abs(m[2] - g[2]) <= SETTLED[1]:
+                break
+        out[j] = se2_compose(se2_between(start, swim.frame_pose), back)
+    return out
+
+
+def offset_table(library) -> np.ndarray:
+    """(entries, entries, 3): :func:`swum_offsets` from every entry (what a library stores)."""
+    return np.stack([swum_offsets(library, i) for i in range(len(library.entries))])
 
 
 SETTLE_CHANGE = 0.01          # observe a cycle only if it differs from the one before by less (see settled())
