@@ -106,6 +106,16 @@ def test_chain_limit_cycle_is_the_end_of_the_transient():
     assert case['relative_passive_error_linear'] < 0.05        # small drive: the linear model is close
 
 
+def test_three_link_limit_cycles_with_joint_2_driven_are_driven_then_passive():
+    sw = resolve_swimmer('{links: 3, joints: [{passive: {stiffness: 0.01}}, driven]}')
+    lc = limit_cycle_comparison(sw, amplitudes=(1.0,), frequency_factors=(1.0,), cycles=8)
+    (case,) = lc['cases']
+    # '_alpha1' is the driven joint (joint 2 here), '_alpha2' the passive one, as the limit cycle's columns
+    assert max(np.abs(case['_alpha1'])) == pytest.approx(1.0, abs=1e-6)
+    assert np.allclose(case['_alpha1'][:5], np.sin(2 * np.pi * np.asarray(case['_t'][:5]) / case['period']))
+    assert case['transient_last_cycle_deviation'] < 1e-6     # the transient of the passive joint ends on its cycle
+
+
 def test_sweeps_of_two_driven_joints_use_every_drive():
     sw = resolve_swimmer(TWO_DRIVEN)
     c1, c3 = [0.0, 0.3, 0.8, 0.1, 0.0], [0.1, -0.5, 0.2, 0.0, 0.2]
@@ -167,3 +177,14 @@ def test_both_is_purcell_and_tlink_at_the_given_stiffness():
     study = Study(analysis_cli._options(args))
     assert [study.add(s) for s in swimmers] == ['purcell', 'tlink']
     assert study.swimmer('purcell') == swimmers[0]       # the same swimmer the kind would build
+
+
+def test_options_stiffness_is_null_unless_every_swimmer_has_it():
+    from passive_swimmer_ros.analysis.comparisons import run_study
+    soft = resolve_swimmer('purcell').scaled_stiffness(2.0)
+    sections = ('tables',)
+    opts = StudyOptions(fourier_order=2, frequencies=3, scales=(1.0,), quick=True)
+    _, d = run_study([soft], opts, sections=sections)
+    assert d['options']['stiffness'] is None and d['swimmers'][soft.name]['stiffness'] == pytest.approx(0.02)
+    _, d = run_study([resolve_swimmer('purcell')], opts, sections=sections)
+    assert d['options']['stiffness'] == 0.01

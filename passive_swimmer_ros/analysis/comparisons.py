@@ -189,4 +189,7 @@ def run_study(swimmers, options: StudyOptions | None = None, progress=None, sect
     study = Study(options, progress)
     kinds = [s if isinstance(s, str) else study.add(s) for s in swimmers]
     kw = {} if sections is None else {'sections': sections}
-    return study, {'options': study.options.to_dict(), 'swimmers': {k: analyze_swimmer(study, k, **kw) for k in kinds}}
+    opts = study.options.to_dict()
+    if {study.swimmer(k).stiffness for k in kinds} != {study.options.stiffness}:
+        opts['stiffness'] = None        # not every swimmer's: each carries its own ('stiffness', 'joints')
+    return study, {'options': opts, 'swimmers': {k: analyze_swimmer(study, k, **kw) for k in kinds}}

@@ -78,6 +78,26 @@ def _ccf_background(ax, grid, D, vmax, cmap='PuOr_r'):
     return im
 
 
+_SUBSCRIPT = str.maketrans('0123456789', '₀₁₂₃₄₅₆₇₈₉')
+
+
+def _pair(d) -> tuple:
+    """(driven joint, passive joint), 1-based, of a one-driven one-passive report: (1, 2) for the paper's."""
+    return int(d.get('driven_joints', [1])[0]), int(d.get('passive_joints', [2])[0])
+
+
+def _alpha(j: int) -> str:
+    return f'α{str(j).translate(_SUBSCRIPT)}'
+
+
+def _joint_axis(d, j: int) -> str:
+    """Axis label of joint j (1-based): driven or passive as in the report (joint 1 driven unless its
+    ``driven_joints`` says otherwise).
+    """
+    kind = 'driven' if j in d.get('driven_joints', [1]) else 'passive'
+    return rf'$\alpha_{j}$ ({kind} joint) [rad]'
+
+
 def figure_ccf_gaits(d, path, dpi=DPI):
     m = d['ccf_map']
     g = np.asarray(m['_grid'])
@@ -107,8 +127,8 @@ def figure_ccf_gaits(d, path, dpi=DPI):
             _arrow(ax, a1, a2, 'darkred', j=int(np.argmin(np.abs(pw - np.quantile(pw, 0.35)))))
         ax.set_xlim(g[0], g[-1])
         ax.set_ylim(g[0], g[-1])
-        ax.set_xlabel(r'$\alpha_1$ (driven joint) [rad]')
-        ax.set_ylabel(r'$\alpha_2$ (passive joint) [rad]')
+        ax.set_xlabel(_joint_axis(d, 1))
+        ax.set_ylabel(_joint_axis(d, 2))
         if objective == 'speed':
             txt = (f"passive: T = {o['period']:.3g} s, speed {o['forward_speed']:.4g} L/s, "
                    f"P = {o['average_power']:.3g}\n"
@@ -244,7 +264,8 @@ def figure_bode(d, path, dpi=DPI):
         return _figure_bode_pairs(d, path, dpi)
     w = np.asarray(b['_omega'])
     wc = b['corner_frequency_rad_s']
-    insets = b['insets']
+    insets = b['insets']           # '_alpha1' the driven joint's sine, '_alpha2' the passive response
+    jd, jp = _pair(d)
     fig = _figure(10.0, 8.6, dpi)
     n = len(insets)
     gs = fig.add_gridspec(3, n, height_ratios=[1.05, 1.5, 1.5], hspace=0.45, wspace=0.35,
@@ -259,7 +280,7 @@ def figure_bode(d, path, dpi=DPI):
     spd = d['optima']['speed']
     w_opt = 2 * np.pi / spd['period']
     for ax in (axm, axp):
-        ax.axvline(wc, color='tab:blue', lw=1.2, label=f'corner frequency ω_c = k/M22(0) = {wc:.3g} rad/s')
+        ax.axvline(wc, color='tab:blue', lw=1.2, label=f'corner frequency ω_c = k/M{jp}{jp}(0) = {wc:.3g} rad/s')
         ax.axvline(w_opt, color=PASSIVE, lw=1.0, ls='-.',
                    label=f'speed-optimal drive, fundamental 2π/T = {w_opt:.3g} rad/s')
         ax.grid(True, which='both', lw=0.3, alpha=0.6)
@@ -277,9 +298,9 @@ def figure_bode(d, path, dpi=DPI):
         a.set_ylim(-1.15, 1.15)
         a.set_aspect('equal')
         a.tick_params(labelsize=6)
-        a.set_xlabel(r'$\alpha_1$', fontsize=7, labelpad=1)
+        a.set_xlabel(f'{_alpha(jd)} (driven)', fontsize=7, labelpad=1)
         if i == 0:
-            a.set_ylabel(r'$\alpha_2$ [rad]', fontsize=7, labelpad=1)
+            a.set_ylabel(f'{_alpha(jp)} (passive) [rad]', fontsize=7, labelpad=1)
         a.set_title(f"{letters[i]}: ω = {ins['omega_over_corner']:g} ω_c\n"
                     f"{ins['gain_db']:.1f} dB, {ins['phase_deg']:.0f}°",
                     fontsize=8)
@@ -292,7 +313,7 @@ def figure_bode(d, path, dpi=DPI):
     axm.set_title('H(s) = s / (C_eq s + K_eq):  '
                   f"K_eq = {b['K_eq']:.4g}, C_eq = {b['C_eq']:.4g}", fontsize=10)
     fig.suptitle(f'Passive-joint transfer function, {_name(d)} swimmer (k = {d["stiffness"]:g});\n'
-                 'insets: steady-state gait (linear model) for α₁ = sin ωt', fontsize=11)
+                 f'insets: steady-state gait (linear model) for {_alpha(jd)} = sin ωt', fontsize=11)
     return _save(fig, path, dpi)
 
 
@@ -300,7 +321,8 @@ def figure_bode(d, path, dpi=DPI):
 def _figure_limit_cycles_chain(d, path, dpi=DPI):
     """Every passive joint's exact limit cycle (solid) and linear prediction (dashed) over one period."""
     lc = d['limit_cycles']
-    facs = lc['frequency_factors']
+    facs = lc['frequency_factors']     # every case's '_alpha1' / '_alpha2': [driven, passive] joint
+    jd, jp = _pair(d)
     fig = _figure(6.2 * len(facs) + 0.4, 4.9, dpi)
     axes = [fig.add_subplot(1, len(facs), i + 1) for i in range(len(facs))]
     colors = (PASSIVE, 'tab:blue', 'tab:green', 'tab:purple', 'tab:orange')
@@ -330,7 +352,8 @@ def figure_limit_cycles(d, path, dpi=DPI):
     lc = d['limit_cycles']
     if 'drive' in lc:
         return _figure_limit_cycles_chain(d, path, dpi)
-    facs = lc['frequency_factors']
+    facs = lc['frequency_factors']     # every case's '_alpha1' / '_alpha2': [driven, passive] joint
+    jd, jp = _pair(d)
     fig = _figure(6.2 * len(facs) + 0.4, 4.9, dpi)
     axes = [fig.add_subplot(1, len(facs), i + 1) for i in range(len(facs))]
     for ax, fac in zip(axes, facs):
@@ -348,16 +371,16 @@ def figure_limit_cycles(d, path, dpi=DPI):
         amax = max(lc['amplitudes'])
         ax.plot([-1.1 * amax, 1.35 * amax], [0, 0], alpha=0)   # room for the amplitude labels
         ax.set_aspect('equal', adjustable='datalim')
-        ax.set_xlabel(r'$\alpha_1$ (driven joint) [rad]')
-        ax.set_ylabel(r'$\alpha_2$ (passive joint) [rad]')
+        ax.set_xlabel(f'{_alpha(jd)} (driven joint) [rad]')
+        ax.set_ylabel(f'{_alpha(jp)} (passive joint) [rad]')
         ax.set_title(f'ω = {fac:g} ω_c (T = {T:.3g} s)', fontsize=10)
         ax.grid(True, lw=0.3, alpha=0.6)
     handles = [Line2D([], [], color='k', lw=0.6,
-                      label=f"exact passive dynamics from α₂(0) = 0 ({lc['cycles']} cycles)"),
+                      label=f"exact passive dynamics from {_alpha(jp)}(0) = 0 ({lc['cycles']} cycles)"),
                Line2D([], [], color='k', marker='.', ls='', label='start'),
                Line2D([], [], color=PASSIVE, lw=1.6, ls='--', label='frequency-domain (constant-M) prediction')]
     fig.legend(handles=handles, loc='lower center', ncol=3, fontsize=9, frameon=False)
-    fig.suptitle(f'Limit cycles for α₁ = A sin ωt, A = {", ".join(f"{a:g}" for a in lc["amplitudes"])} rad, '
+    fig.suptitle(f'Limit cycles for {_alpha(jd)} = A sin ωt, A = {", ".join(f"{a:g}" for a in lc["amplitudes"])} rad, '
                  f'{_name(d)} swimmer', fontsize=11)
     fig.subplots_adjust(left=0.07, right=0.98, top=0.86, bottom=0.2, wspace=0.22)
     return _save(fig, path, dpi)

@@ -142,7 +142,7 @@ def limit_cycle_comparison(swimmer, amplitudes=LIMIT_CYCLE_AMPLITUDES, frequency
             # rtol 1e-8 is plenty for a picture (1e-10 rad from the 1e-10 run) and 3x faster
             t, r = simulate_chain_transient(swimmer, c1[None], T, cycles=cycles, points_per_cycle=100, rtol=1e-8,
                                             atol=1e-10)
-            a1, a2 = r[:, 0], r[:, 1]
+            a1, a2 = r[:, swimmer.driven_joints[0]], r[:, swimmer.passive_joints[0]]   # [driven, passive], as lc_*
             last = t >= (cycles - 1) * T - 1e-9
             lc_at = fourier.evaluate_at(fourier.fit(lc_alpha2, samples // 2 - 1), (t[last] / T) % 1.0)[0]
             amp2 = float(np.max(np.abs(lc_alpha2)))
