@@ -398,3 +398,16 @@ def test_physics_imports_nothing_else_of_the_package():
     from passive_swimmer_ros import parameters
     from passive_swimmer_ros.physics import limits
     assert parameters.MAX_JOINT_ANGLE is limits.MAX_JOINT_ANGLE and parameters.drive_error is limits.drive_error
+
+
+def test_period_samples_are_the_series_and_its_time_derivative():
+    from passive_swimmer_ros.physics import fourier
+    T, n = 2.5, 16
+    t, a, da = fourier.period_samples([[0.1, 0.0, 1.0], [0.0, 0.3, 0.0, 0.0, 0.2]], T, n)
+    w = 2 * np.pi / T
+    assert t.shape == (n,) and a.shape == (n, 2) and t[-1] == pytest.approx(T * (n - 1) / n)
+    assert np.allclose(a[:, 0], 0.1 + np.sin(w * t)) and np.allclose(da[:, 0], w * np.cos(w * t))
+    assert np.allclose(a[:, 1], 0.3 * np.cos(w * t) + 0.2 * np.sin(2 * w * t))
+    assert np.allclose(da[:, 1], -0.3 * w * np.sin(w * t) + 0.4 * w * np.cos(2 * w * t))
+    t1, a1, _ = fourier.period_samples([0.0, 0.0, 1.0], T, n, endpoint=True)
+    assert t1.shape == (n + 1,) and t1[-1] == T and a1[-1, 0] == pytest.approx(a1[0, 0], abs=1e-12)

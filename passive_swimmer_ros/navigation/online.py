@@ -145,11 +145,8 @@ def entry_samples(swimmer, entry, waypoints: int = 64):
     (the endpoint t = T repeats the first point), as the simulator's ``gait`` takes it.
     """
     driven = list(swimmer.driven_joints)
-    C = np.stack([np.asarray(entry.drives[j + 1], float) for j in driven])
-    tau = np.arange(waypoints + 1) / waypoints
-    a, da = fourier.evaluate_at_many(C, tau)
-    names = [swimmer.joint_names[j] for j in driven]
-    return names, tau * entry.period, a, da / entry.period
+    t, a, da = fourier.period_samples([entry.drives[j + 1] for j in driven], entry.period, waypoints, endpoint=True)
+    return [swimmer.joint_names[j] for j in driven], t, a, da
 
 
 @dataclass

@@ -333,13 +333,8 @@ class SavedGait:
         from ..physics import fourier
         joints = self.joints()
         order = max((c.size - 1) // 2 for c in self.drives.values())
-        n = max(64, 4 * order + 4)
-        t = np.arange(n) / n * self.period
-        a = np.empty((n, len(joints)))
-        da = np.empty((n, len(joints)))
-        for i, j in enumerate(joints):
-            a[:, i], da[:, i] = fourier.evaluate_at(self.drives[j], t / self.period)
-        return [f'alpha{j}' for j in joints], t, a, da / self.period
+        t, a, da = fourier.period_samples([self.drives[j] for j in joints], self.period, max(64, 4 * order + 4))
+        return [f'alpha{j}' for j in joints], t, a, da
 
 
 def read_gait_file(path, swimmer=None) -> SavedGait:

@@ -92,6 +92,19 @@ def evaluate_at_many(coefficients, tau):
     return a, da
 
 
+def period_samples(coefficients, period: float, n: int, endpoint: bool = False):
+    """(t, alpha, alpha_dot) of drives sampled uniformly over one period: n samples at t = i T / n (and
+    t = T with ``endpoint``); coefficients: one series per drive, of any orders (shorter ones padded with
+    zero harmonics); alpha, alpha_dot (len(t), drives) in rad and rad/s.
+    """
+    rows = [np.asarray(c, dtype=float) for c in (coefficients if np.ndim(coefficients[0]) else [coefficients])]
+    m = max(r.size for r in rows)
+    C = np.stack([np.pad(r, (0, m - r.size)) for r in rows])
+    tau = np.arange(int(n) + bool(endpoint)) / int(n)
+    a, da = evaluate_at_many(C, tau)
+    return tau * float(period), a, da / float(period)
+
+
 def fit(samples, order: int) -> np.ndarray:
     """Fourier coefficients (c0,c1,s1,...) of equally spaced periodic samples (last axis)."""
     x = np.asarray(samples, dtype=float)
