@@ -127,7 +127,10 @@ def test_a_near_goal_is_reached_with_feedback_path_plan_and_markers(graph):
     fb = []
     t0 = time.monotonic()
     handle = _send(cl, ac, _goal(gx, gy, tolerance=0.05), nav, feedback=lambda m: fb.append(m.feedback))
-    out = cl.wait_future(handle.get_result_async(), 40, 'the goal reached', nav)
+    try:
+        out = cl.wait_future(handle.get_result_async(), 40, 'the goal reached', nav)
+    except AssertionError as exc:
+        raise AssertionError(f'{exc}\n--- simulator output ---\n{sim.output()[-3000:]}') from None
     wall = time.monotonic() - t0
     r = out.result
     assert out.status == GoalStatus.STATUS_SUCCEEDED, (r.error_code, r.error_msg, nav.output()[-2000:])
