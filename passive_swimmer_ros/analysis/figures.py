@@ -95,7 +95,7 @@ def _joint_axis(d, j: int) -> str:
     ``driven_joints`` says otherwise).
     """
     kind = 'driven' if j in d.get('driven_joints', [1]) else 'passive'
-    return rf'$\alpha_{j}$ ({kind} joint) [rad]'
+    return f'{_alpha(j)} ({kind} joint) [rad]'
 
 
 def figure_ccf_gaits(d, path, dpi=DPI):
@@ -321,8 +321,7 @@ def figure_bode(d, path, dpi=DPI):
 def _figure_limit_cycles_chain(d, path, dpi=DPI):
     """Every passive joint's exact limit cycle (solid) and linear prediction (dashed) over one period."""
     lc = d['limit_cycles']
-    facs = lc['frequency_factors']     # every case's '_alpha1' / '_alpha2': [driven, passive] joint
-    jd, jp = _pair(d)
+    facs = lc['frequency_factors']
     fig = _figure(6.2 * len(facs) + 0.4, 4.9, dpi)
     axes = [fig.add_subplot(1, len(facs), i + 1) for i in range(len(facs))]
     colors = (PASSIVE, 'tab:blue', 'tab:green', 'tab:purple', 'tab:orange')
@@ -371,8 +370,8 @@ def figure_limit_cycles(d, path, dpi=DPI):
         amax = max(lc['amplitudes'])
         ax.plot([-1.1 * amax, 1.35 * amax], [0, 0], alpha=0)   # room for the amplitude labels
         ax.set_aspect('equal', adjustable='datalim')
-        ax.set_xlabel(f'{_alpha(jd)} (driven joint) [rad]')
-        ax.set_ylabel(f'{_alpha(jp)} (passive joint) [rad]')
+        ax.set_xlabel(_joint_axis(d, jd))
+        ax.set_ylabel(_joint_axis(d, jp))
         ax.set_title(f'ω = {fac:g} ω_c (T = {T:.3g} s)', fontsize=10)
         ax.grid(True, lw=0.3, alpha=0.6)
     handles = [Line2D([], [], color='k', lw=0.6,

@@ -105,11 +105,6 @@ def check_goal(goal, pose=(0.0, 0.0, 0.0)):
     return x, y
 
 
-def lower_bound_time(library, pose, goal, law: PurePursuit) -> float:
-    """Straight-line distance over the top speed plus the initial bearing over the fastest turn rate."""
-    return law.lower_bound(pose, goal)
-
-
 class Navigation:
     """One swim to a goal, cycle by cycle (the offline command and the ROS node share it)."""
 
@@ -130,7 +125,7 @@ class Navigation:
         first = self.law.choose(self.swim.frame_pose, self.goal)
         if first != self.swim.current:      # start on the first gait's own limit cycle
             self.swim = SwitchingSwim(swimmer, library, first, pose=pose, blend=blend, start=start, solver=solver)
-        self.lower_bound = lower_bound_time(library, self.swim.frame_pose, self.goal, self.law)
+        self.lower_bound = self.law.lower_bound(self.swim.frame_pose, self.goal)
         self.boundaries = [self.swim.frame_pose.copy()]
         self.chosen = []
         self.done = self.error <= self.tolerance

@@ -42,11 +42,18 @@ class EntryGeometry:
     curvature: np.ndarray       # 2 sin(g_theta / 2) / chord (rad per BL)
 
 
+def arc_geometry(g):
+    """(chord, tangent, curvature) of frame displacements per cycle g (..., 3): |g_xy|, the direction of
+    travel at the cycle's start (rad) and 2 sin(g_theta / 2) / chord (rad per BL).
+    """
+    g = np.asarray(g, float)
+    chord = np.hypot(g[..., 0], g[..., 1])
+    tangent = np.arctan2(g[..., 1], g[..., 0]) - 0.5 * g[..., 2]
+    return chord, tangent, 2 * np.sin(0.5 * g[..., 2]) / np.maximum(chord, 1e-300)
+
+
 def entry_geometry(library) -> EntryGeometry:
-    g = np.array([e.g for e in library.entries])
-    chord = np.hypot(g[:, 0], g[:, 1])
-    tangent = np.arctan2(g[:, 1], g[:, 0]) - 0.5 * g[:, 2]
-    return EntryGeometry(chord, tangent, 2 * np.sin(0.5 * g[:, 2]) / np.maximum(chord, 1e-300))
+    return EntryGeometry(*arc_geometry([e.g for e in library.entries]))
 
 
 SETTLED = (1e-5, 1e-4)        # BL, rad: a cycle this close to the entry's g is on its limit cycle
@@ -124,11 +131,11 @@ def settled(previous, measured, kappa_max, change=SETTLE_CHANGE) -> bool:
     taken from it makes the lookahead's polygons miss the goal they hit the cycle before.
     """
     a, b = np.asarray(previous, float), np.asarray(measured, float)
-    ca, cb = float(np.hypot(a[0], a[1])), float(np.hypot(b[0], b[1]))
-    if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))) or min(ca, cb) <= 0:
+    if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
         return False
-    ka, kb = 2 * math.sin(0.5 * a[2]) / ca, 2 * math.sin(0.5 * b[2]) / cb
-    ta, tb = math.atan2(a[1], a[0]) - 0.5 * a[2], math.atan2(b[1], b[0]) - 0.5 * b[2]
+    (ca, ta, ka), (cb, tb, kb) = (map(float, arc_geometry(v)) for v in (a, b))
+    if min(ca, cb) <= 0:
+        return False
     return (abs(cb - ca) <= change * max(ca, cb) and abs(kb - ka) <= change * abs(kappa_max)
             and abs(math.remainder(tb - ta, 2 * math.pi)) <= change)
 
@@ -169,12 +176,12 @@ class PurePursuit:
         if not self.adapt:
             return
         g = np.asarray(measured, float)
-        chord = float(np.hypot(g[0], g[1]))
-        if not np.all(np.isfinite(g)) or chord <= 0:
+        if not np.all(np.isfinite(g)):
             return
-        self.geo.chord[i] = chord
-        self.geo.tangent[i] = float(np.arctan2(g[1], g[0]) - 0.5 * g[2])
-        self.geo.curvature[i] = float(2 * np.sin(0.5 * g[2]) / chord)
+        chord, tangent, curvature = arc_geometry(g)
+        if chord <= 0:
+            return
+        self.geo.chord[i], self.geo.tangent[i], self.geo.curvature[i] = chord, tangent, curvature
         self._limits()
 
     def travel_heading(self, pose, tangent=None) -> float:

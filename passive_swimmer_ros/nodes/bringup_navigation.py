@@ -64,7 +64,6 @@ def run_goal(b) -> dict:
     from nav_msgs.msg import Path
 
     from passive_swimmer_ros.navigation.library import shipped_library
-    from passive_swimmer_ros.navigation.navigate import lower_bound_time
     from passive_swimmer_ros.navigation.pursuit import PurePursuit
     from passive_swimmer_ros.nodes.bringup import BringupError, _status_values
     from passive_swimmer_ros.nodes.qos import LATCHED_QOS
@@ -87,7 +86,7 @@ def run_goal(b) -> dict:
         if not b.spin_until(recording, 30, 'starting the recorder'):
             b.say('bag recorder is not subscribed to /joint_states after 30 s: recording may be incomplete')
     lib = shipped_library(a.swimmer)
-    expect = lower_bound_time(lib, (0.0, 0.0, 0.0), (x, y), PurePursuit(lib))
+    expect = PurePursuit(lib).lower_bound((0.0, 0.0, 0.0), (x, y))
     b.say(f"swimming to ({x:g}, {y:g}){f', heading {heading:g} rad' if heading is not None else ''} "
           f'(at least {expect:.0f} s of swimming at real-time factor {a.real_time_factor:g}) ...')
     sent = _send_action(b, x, y, heading) if heading is not None else None
